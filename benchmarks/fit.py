@@ -13,7 +13,15 @@ data and the same starting point are fitted
 It prints the time per fit after compilation for one reference and for a
 batch of 64 references, the ratios, the whole pipeline's time per fit
 (grid search + two LM runs) and the time to sample a reference at 10⁶
-direction pairs with ``bsdf.eval``. Run: ``python benchmarks/fit.py``.
+direction pairs with ``bsdf.eval``.
+
+It also prints two floors: the batched cost of one evaluation of these
+residuals, and of one residual plus one Jacobian column (``jax.linearize``),
+times the median LM step count. Every Levenberg–Marquardt step evaluates the
+residuals at least once, so SciPy's time over the first floor bounds the
+ratio any LM over this residual function, in float64, on the machine it runs
+on, could reach (the second floor is what a step with a Jacobian costs at
+the least). Run: ``python benchmarks/fit.py``.
 """
 
 from __future__ import annotations
@@ -177,6 +185,19 @@ def main() -> None:
         t_batch, _ = best_of(lambda: jax.block_until_ready(batched(y0s, rho_j)), args.repeats)
         t_grouped, _ = best_of(lambda: jax.block_until_ready(grouped(y0s, rho_j)), args.repeats)
 
+        # the floor: one residual + one Jacobian column per step, batched
+        def residual_and_column(log_n, rho):
+            value, column = jax.linearize(
+                lambda x: residuals({"log_n": x}, ({"rho": rho, "fresnel": {}}, shared)), log_n)
+            return value, column(jnp.ones_like(log_n))
+
+        floor_eval = jax.jit(jax.vmap(residual_and_column))
+        floor_residual = jax.jit(jax.vmap(lambda y, rho: residuals(y, ({"rho": rho, "fresnel": {}}, shared))))
+        jax.block_until_ready(floor_eval(y0s["log_n"], rho_j))
+        jax.block_until_ready(floor_residual(y0s, rho_j))
+        t_eval, _ = best_of(lambda: jax.block_until_ready(floor_eval(y0s["log_n"], rho_j)), 2 * args.repeats)
+        t_res, _ = best_of(lambda: jax.block_until_ready(floor_residual(y0s, rho_j)), 2 * args.repeats)
+
     # -- SciPy on the same residuals -----------------------------------------------------
     scipy_times, scipy_n = [], []
     for b in range(args.scipy_fits):
@@ -189,6 +210,8 @@ def main() -> None:
         scipy_times.append(time.perf_counter() - start)
         scipy_n.append(float(np.exp(sol.x[0])))
     t_scipy = statistics.median(scipy_times)
+    fun = NumpyResiduals(shared_np, rhos[0])
+    t_numpy_eval, _ = best_of(lambda: fun(np.array([np.log(START_N)])), 20)
     agree = np.max(np.abs(np.array(scipy_n) / np.exp(np.asarray(n_batch[:args.scipy_fits])) - 1))
 
     # -- the whole pipeline (grid search + 2 LM runs per reference) -------------------
@@ -207,6 +230,14 @@ def main() -> None:
     print(f"  ratio SciPy / JAX, one reference    : {t_scipy / t_single:8.1f} ×")
     print(f"  ratio SciPy / JAX, batch of {BATCH}      : {t_scipy / (t_batch / BATCH):8.1f} ×  (target ≥ 10 ×)")
     print(f"  ratio SciPy / JAX, 8 × vmap of 8     : {t_scipy / (t_grouped / BATCH):8.1f} ×")
+    steps_median = float(np.median(steps_batch))
+    floor_res, floor_jac = (t / BATCH * steps_median for t in (t_res, t_eval))
+    print(f"  floors, per fit in the batch × {steps_median:g} median LM steps "
+          f"(one NumPy residual evaluation: {1e3 * t_numpy_eval:.3f} ms):")
+    print(f"    one residual evaluation per step  : {1e3 * t_res / BATCH:.3f} ms/step → {1e3 * floor_res:5.1f} ms "
+          f"per fit; SciPy / floor {t_scipy / floor_res:5.1f} ×")
+    print(f"    residual + Jacobian column        : {1e3 * t_eval / BATCH:.3f} ms/step → {1e3 * floor_jac:5.1f} ms "
+          f"per fit; SciPy / floor {t_scipy / floor_jac:5.1f} ×")
     print(f"  full pipeline (48-point grid + 2 LM runs), batch of {BATCH}: "
           f"{1e3 * t_pipe / BATCH:.1f} ms per fit")
 
