@@ -22,6 +22,11 @@ residuals at least once, so SciPy's time over the first floor bounds the
 ratio any LM over this residual function, in float64, on the machine it runs
 on, could reach (the second floor is what a step with a Jacobian costs at
 the least). Run: ``python benchmarks/fit.py``.
+
+``--save-data FILE.npz`` stores the direction set and the 64 sampled
+references; ``--data FILE.npz`` fits those instead of sampling, with no
+Mitsuba needed (the JAX side then runs on whatever device JAX picks, a GPU
+included, and the sampling line is skipped).
 """
 
 from __future__ import annotations
@@ -112,10 +117,34 @@ def best_of(function, repeats: int) -> float:
     return min(times), statistics.median(times)
 
 
+def sample_all(repeats: int):
+    """Time sampling one reference at 10⁶ pairs, then sample the batch's
+    references over the default direction set (llvm_ad_rgb, cached)."""
+    import pbrmodels
+    from pbrmodels.fits.directions import default_directions
+    from pbrmodels.fits.reference import eval_bsdf, load_bsdf, sample_reference
+
+    pbrmodels.set_variant("llvm_ad_rgb")
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(2, 1_000_000, 3))
+    v[..., 2] = np.abs(v[..., 2])
+    v /= np.linalg.norm(v, axis=-1, keepdims=True)
+    bsdf = load_bsdf({"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"})
+    eval_bsdf(bsdf, v[0][:1000], v[1][:1000])
+    t_sample, _ = best_of(lambda: eval_bsdf(bsdf, v[0], v[1]), repeats)
+    print(f"sample a reference at 1e6 direction pairs (bsdf.eval, llvm_ad_rgb): {t_sample:.3f} s "
+          f"(goal < 1 s)")
+
+    d = default_directions()
+    return d, np.stack([sample_reference(r, d) for r in references(BATCH)])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scipy-fits", type=int, default=8, help="references fitted with SciPy (8)")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--save-data", metavar="FILE.npz", help="store the directions and sampled references")
+    parser.add_argument("--data", metavar="FILE.npz", help="fit stored samples (no Mitsuba, no sampling line)")
     args = parser.parse_args()
 
     import jax
@@ -123,32 +152,26 @@ def main() -> None:
     import optimistix as optx
     from scipy.optimize import least_squares
 
-    import pbrmodels
-    from pbrmodels.fits.directions import default_directions
+    from pbrmodels.fits.directions import DirectionSet
     from pbrmodels.fits.models import FitModel
-    from pbrmodels.fits.reference import eval_bsdf, load_bsdf, sample_reference
     from pbrmodels.fits.solve import (CHUNK, MAX_STEPS, lm_solver, make_residuals, scaled, shared_data, solve,
                                       unknown_scales)
 
-    pbrmodels.set_variant("llvm_ad_rgb")
     print(f"pbrmodels fit benchmark — {jax.devices()[0].platform} ({jax.device_count()} device), "
           f"{__import__('os').cpu_count()} CPU cores")
+    if args.data:
+        stored = np.load(args.data)
+        d = DirectionSet(**{k: stored[k] for k in ("wi", "wo", "weight", "theta_i", "part")})
+        rhos = stored["rhos"]
+        print(f"references: {len(rhos)} stored in {args.data} (sampling not timed)")
+    else:
+        d, rhos = sample_all(args.repeats)
+        if args.save_data:
+            np.savez_compressed(args.save_data, rhos=rhos, wi=d.wi, wo=d.wo, weight=d.weight,
+                                theta_i=d.theta_i, part=d.part)
+    if len(rhos) != BATCH:
+        raise SystemExit(f"expected {BATCH} references, got {len(rhos)}")
 
-    # -- sampling a reference -------------------------------------------------------
-    rng = np.random.default_rng(0)
-    v = rng.normal(size=(2, 1_000_000, 3))
-    v[..., 2] = np.abs(v[..., 2])
-    v /= np.linalg.norm(v, axis=-1, keepdims=True)
-    bsdf = load_bsdf({"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"})
-    eval_bsdf(bsdf, v[0][:1000], v[1][:1000])
-    t_sample, _ = best_of(lambda: eval_bsdf(bsdf, v[0], v[1]), args.repeats)
-    print(f"sample a reference at 1e6 direction pairs (bsdf.eval, llvm_ad_rgb): {t_sample:.3f} s "
-          f"(goal < 1 s)")
-
-    # -- the data ---------------------------------------------------------------------
-    d = default_directions()
-    refs = references(BATCH)
-    rhos = np.stack([sample_reference(r, d) for r in refs])
     shared_np = shared_data(d)
     model = FitModel("blinnphong")
     _, residuals = make_residuals(model, "ngan")
