@@ -26,7 +26,9 @@ the least). Run: ``python benchmarks/fit.py``.
 ``--save-data FILE.npz`` stores the direction set and the 64 sampled
 references; ``--data FILE.npz`` fits those instead of sampling, with no
 Mitsuba needed (the JAX side then runs on whatever device JAX picks, a GPU
-included, and the sampling line is skipped).
+included, and the sampling line is skipped). Where the package is not
+installed, ``pip install --no-deps --no-build-isolation -e .`` makes
+``pbrmodels.fits`` importable (``fits/`` is mapped into the package).
 """
 
 from __future__ import annotations
