@@ -27,8 +27,7 @@ the least). Run: ``python benchmarks/fit.py``.
 references; ``--data FILE.npz`` fits those instead of sampling, with no
 Mitsuba needed (the JAX side then runs on whatever device JAX picks, a GPU
 included, and the sampling line is skipped). Where the package is not
-installed, ``pip install --no-deps --no-build-isolation -e .`` makes
-``pbrmodels.fits`` importable (``fits/`` is mapped into the package).
+installed, the script imports it from the checkout it lies in.
 """
 
 from __future__ import annotations
@@ -41,6 +40,27 @@ import numpy as np
 
 BATCH = 64
 START_N = 50.0
+
+
+def import_from_checkout() -> None:
+    """Make ``pbrmodels.fits`` importable when the package is not installed
+    (a machine with JAX but no ``pip install``): ``pyproject.toml`` maps the
+    checkout's ``fits/`` into the package, so add the checkout to the
+    package's search path the same way."""
+    try:
+        import pbrmodels.fits  # noqa: F401
+        return
+    except ImportError:
+        pass
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root))
+    import pbrmodels
+
+    pbrmodels.__path__.append(str(root))
+    import pbrmodels.fits  # noqa: F401
 
 
 def references(count: int) -> list[dict]:
@@ -153,6 +173,8 @@ def main() -> None:
     import jax.numpy as jnp
     import optimistix as optx
     from scipy.optimize import least_squares
+
+    import_from_checkout()
 
     from pbrmodels.fits.directions import DirectionSet
     from pbrmodels.fits.models import FitModel
