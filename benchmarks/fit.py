@@ -165,8 +165,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scipy-fits", type=int, default=8, help="references fitted with SciPy (8)")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--save-data", metavar="FILE.npz", help="store the directions and sampled references")
-    parser.add_argument("--data", metavar="FILE.npz", help="fit stored samples (no Mitsuba, no sampling line)")
+    stored = parser.add_mutually_exclusive_group()
+    stored.add_argument("--save-data", metavar="FILE.npz", help="store the directions and sampled references")
+    stored.add_argument("--data", metavar="FILE.npz", help="fit stored samples (no Mitsuba, no sampling line)")
     args = parser.parse_args()
 
     import jax
@@ -184,9 +185,9 @@ def main() -> None:
     print(f"pbrmodels fit benchmark — {jax.devices()[0].platform} ({jax.device_count()} device), "
           f"{__import__('os').cpu_count()} CPU cores")
     if args.data:
-        stored = np.load(args.data)
-        d = DirectionSet(**{k: stored[k] for k in ("wi", "wo", "weight", "theta_i", "part")})
-        rhos = stored["rhos"]
+        with np.load(args.data) as stored:
+            d = DirectionSet(**{k: stored[k] for k in ("wi", "wo", "weight", "theta_i", "part")})
+            rhos = stored["rhos"]
         print(f"references: {len(rhos)} stored in {args.data} (sampling not timed)")
     else:
         d, rhos = sample_all(args.repeats)
@@ -204,9 +205,13 @@ def main() -> None:
     with jax.enable_x64(True):
         shared = {k: jnp.asarray(x, dtype=jnp.float64) for k, x in shared_np.items()}
 
+        def problem(rho):
+            """The residuals' data for one reference (Blinn-Phong needs no Fresnel data)."""
+            return ({"rho": rho, "fresnel": {}}, shared)
+
         def one(y0, rho):
             # exactly the pipeline's polish: unknowns scaled by the Jacobian, then LM
-            args = ({"rho": rho, "fresnel": {}}, shared)
+            args = problem(rho)
             scale = unknown_scales(residuals, y0, args)
             sol = optx.least_squares(scaled(residuals, scale), solver, jax.tree.map(jnp.multiply, y0, scale),
                                      args=args, max_steps=MAX_STEPS, throw=False)
@@ -235,11 +240,11 @@ def main() -> None:
         # the floor: one residual + one Jacobian column per step, batched
         def residual_and_column(log_n, rho):
             value, column = jax.linearize(
-                lambda x: residuals({"log_n": x}, ({"rho": rho, "fresnel": {}}, shared)), log_n)
+                lambda x: residuals({"log_n": x}, problem(rho)), log_n)
             return value, column(jnp.ones_like(log_n))
 
         floor_eval = jax.jit(jax.vmap(residual_and_column))
-        floor_residual = jax.jit(jax.vmap(lambda y, rho: residuals(y, ({"rho": rho, "fresnel": {}}, shared))))
+        floor_residual = jax.jit(jax.vmap(lambda y, rho: residuals(y, problem(rho))))
         jax.block_until_ready(floor_eval(y0s["log_n"], rho_j))
         jax.block_until_ready(floor_residual(y0s, rho_j))
         t_eval, _ = best_of(lambda: jax.block_until_ready(floor_eval(y0s["log_n"], rho_j)), 2 * args.repeats)
@@ -250,7 +255,7 @@ def main() -> None:
     for b in range(args.scipy_fits):
         fun = NumpyResiduals(shared_np, rhos[b])
         with jax.enable_x64(True):
-            r_jax = np.asarray(residuals(y0, ({"rho": rho_j[b], "fresnel": {}}, shared)))
+            r_jax = np.asarray(residuals(y0, problem(rho_j[b])))
         np.testing.assert_allclose(fun(np.array([np.log(START_N)])), r_jax, rtol=1e-9, atol=1e-12)
         start = time.perf_counter()
         sol = least_squares(fun, np.array([np.log(START_N)]), method="lm", xtol=1e-7, ftol=1e-10)
