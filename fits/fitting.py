@@ -77,28 +77,50 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
 
     Parameters
     ----------
-    model : ``"lambert"``, ``"phong"``, ``"blinnphong"`` or ``"torrance_sparrow"``.
-    references : Mitsuba BSDFs as ``load_dict`` dictionaries.
-    loss : ``"ngan"`` or ``"log"`` (:mod:`pbrmodels.fits.losses`).
-    fit_fresnel : for Torrance–Sparrow, ``"F0"`` or ``"eta"`` to fit that
-        instead of borrowing the reference's Fresnel term.
-    max_theta_deg : directions beyond this polar angle (θi or θo) are left
-        out of the loss (80°, as Ngan et al. 2005).
-    conserve_energy : bound kd + ks ≤ 1 per channel.
-    variant : the RGB variant the references are sampled in.
-    directions : the sample set (default :func:`default_directions`).
-    progress : called with the number of references finished, repeatedly.
+    model : str
+        ``"lambert"``, ``"phong"``, ``"blinnphong"`` or ``"torrance_sparrow"``.
+    references : list of dict
+        Mitsuba BSDFs as ``load_dict`` dictionaries (see
+        :func:`~pbrmodels.fits.reference.check_reference`).
+    loss : {"ngan", "log"}
+        The residuals (:mod:`pbrmodels.fits.losses`): cosine-weighted L2
+        (Ngan et al. 2005) or log-compressed (Löw et al. 2012).
+    fit_fresnel : {None, "F0", "eta"}
+        For Torrance–Sparrow only: fit Schlick's ``F0`` or a dielectric
+        ``eta`` instead of borrowing the reference's own Fresnel term.
+    max_theta_deg : float
+        Directions beyond this polar angle (θi or θo) are left out of the
+        loss (80°, as Ngan et al. 2005); in (0, 90].
+    conserve_energy : bool
+        Bound kd + ks ≤ 1 per channel (kd, ks ≤ 1 always hold).
+    variant : str
+        The RGB Mitsuba variant the references are sampled in.
+    directions : DirectionSet, optional
+        The sample set (default :func:`~pbrmodels.fits.directions.default_directions`).
+    progress : callable, optional
+        Called with the number of references finished, repeatedly.
 
     Returns
     -------
-    list of dict, each with ``model``, ``reference``, ``params`` (loads back
-    as ``mi.load_dict({"type": model, **params})`` for the three plugins),
-    ``bsdf`` (that dictionary; Mitsuba's ``diffuse`` for Lambert), ``loss``,
-    ``loss_function``, ``max_theta_deg``, ``relative_error`` (``rms`` and
-    ``max`` per channel over the whole sample set), ``relative_error_fitted``
-    (the same over the directions the loss saw), ``converged``, ``steps``,
-    ``starts``, ``fresnel``, ``seconds`` and ``sample_set``.
-    Non-converged fits also raise a :class:`FitWarning`.
+    list of dict
+        One per reference, each with ``model``, ``reference``, ``params``
+        (they load back as ``mi.load_dict({"type": model, **params})`` for
+        the three plugins), ``bsdf`` (that dictionary; Mitsuba's
+        ``diffuse`` for Lambert), ``loss``, ``loss_function``,
+        ``max_theta_deg``, ``relative_error`` (``rms`` and ``max`` per
+        channel over the whole sample set), ``relative_error_fitted`` (the
+        same over the directions the loss saw), ``converged``, ``steps``,
+        ``starts``, ``fresnel``, ``seconds`` and ``sample_set``.
+
+    Raises
+    ------
+    UserError
+        For an unknown model or loss, a bad option or a bad reference.
+
+    Warns
+    -----
+    FitWarning
+        When a fit did not converge (its result is the best found).
     """
     check_model(model)
     if loss not in LOSSES:
@@ -143,9 +165,68 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
     return results
 
 
-def fit(model: str, reference: dict, **options) -> dict:
-    """Fit ``model`` to one reference; see :func:`fit_references`."""
-    return fit_references(model, [reference], **options)[0]
+def fit(model: str, reference: dict, *, loss: str = "ngan", fit_fresnel: str | None = None,
+        max_theta_deg: float = MAX_THETA_DEG, conserve_energy: bool = False,
+        variant: str = DEFAULT_VARIANT, directions: DirectionSet | None = None, progress=None) -> dict:
+    """Fit ``model`` to one reference (the library side of ``pbrmodels fit``).
+
+    Parameters
+    ----------
+    model : str
+        ``"lambert"``, ``"phong"``, ``"blinnphong"`` or ``"torrance_sparrow"``.
+    reference : dict
+        A Mitsuba BSDF as a ``load_dict`` dictionary, e.g. ``{"type":
+        "roughconductor", "distribution": "beckmann", "alpha": 0.2,
+        "material": "Cu"}``.
+    loss : {"ngan", "log"}
+        Cosine-weighted L2 (Ngan et al. 2005, ``--loss ngan``) or the
+        log-compressed ln(1 + ρ cos θo) form (Löw et al. 2012).
+    fit_fresnel : {None, "F0", "eta"}
+        For Torrance–Sparrow only: fit Schlick's ``F0`` or a dielectric
+        ``eta`` instead of borrowing the reference's own Fresnel term
+        (``--fit-fresnel``).
+    max_theta_deg : float
+        Directions beyond this polar angle (θi or θo) are left out of the
+        loss (``--max-theta``, default 80°); in (0, 90].
+    conserve_energy : bool
+        Bound kd + ks ≤ 1 per channel (``--conserve-energy``).
+    variant : str
+        The RGB Mitsuba variant the reference is sampled in
+        (``"llvm_ad_rgb"``); made active if it is not.
+    directions : DirectionSet, optional
+        The sample set (default :func:`~pbrmodels.fits.directions.default_directions`,
+        6102 pairs; :func:`~pbrmodels.fits.directions.plane_of_incidence_directions`
+        for the plane of incidence only).
+    progress : callable, optional
+        Called with the number of references finished.
+
+    Returns
+    -------
+    dict
+        The fit: ``params`` (load back with ``mi.load_dict({"type": model,
+        **params})``), ``bsdf`` (that complete dictionary), ``loss``,
+        ``relative_error``, ``converged`` and the rest listed in
+        :func:`fit_references`.
+
+    Raises
+    ------
+    UserError
+        For an unknown model or loss, a bad option or a bad reference.
+
+    Warns
+    -----
+    FitWarning
+        When the fit did not converge.
+
+    Examples
+    --------
+    >>> result = fit("blinnphong", {"type": "roughconductor", "distribution": "beckmann",
+    ...                             "alpha": 0.15, "material": "Cu"})  # doctest: +SKIP
+    >>> mi.load_dict(result["bsdf"])                                   # doctest: +SKIP
+    """
+    return fit_references(model, [reference], loss=loss, fit_fresnel=fit_fresnel,
+                          max_theta_deg=max_theta_deg, conserve_energy=conserve_energy,
+                          variant=variant, directions=directions, progress=progress)[0]
 
 
 def _record(model, reference, fit_model, solution, fresnel, how, loss, max_theta_deg,

@@ -8,29 +8,140 @@ Quick use::
     bsdf = mi.load_dict({"type": "blinnphong", "kd": 0.2, "ks": 0.6, "n": 80})
 
 Registration is explicit: :func:`register` registers every plugin for the
-active variant (Mitsuba binds a registration to the variant that was active;
-after another ``mi.set_variant``, call it again). :func:`set_variant` does
-both, and refuses an LLVM library that would abort the process.
+active variant (Mitsuba binds a registration to the variant that was
+active; after another ``mi.set_variant``, call it again).
+:func:`~pbrmodels.variant.set_variant` does both, and refuses an LLVM
+library that would abort the process.
+
+The public API
+--------------
+Every name below is an attribute of ``pbrmodels`` (``pbrmodels.fit``,
+``pbrmodels.render_scene``, ...), loaded on first use: ``import pbrmodels``
+itself imports neither Mitsuba nor JAX. Each is documented where it is
+defined (the module in brackets); scripts that use only these names and the
+subpackages named here keep working when the modules behind them move.
+
+Set-up [:mod:`pbrmodels.variant`, this module]
+    :func:`set_variant`, :func:`register`, :func:`versions`,
+    :class:`LLVMVersionError`, :class:`UserError` (bad input; the CLI
+    prints it as one line and exits with status 2).
+Reference formulas [:mod:`pbrmodels.reference`]
+    the subpackage ``pbrmodels.reference``: ``phong``, ``phong_1975``,
+    ``blinn_phong``, ``torrance_sparrow``, ``lambert``, Fresnel terms,
+    Gaussian / Beckmann / GGX distributions, Smith and V-groove G,
+    ``refract``, in pure JAX.
+Sampling a BSDF on a direction set [:mod:`pbrmodels.fits.directions`, :mod:`pbrmodels.fits.reference`]
+    :class:`DirectionSet`, :func:`default_directions`,
+    :func:`plane_of_incidence_directions`; :func:`sample_reference`
+    (f of a ``load_dict`` BSDF on a direction set, cached) and
+    :func:`eval_bsdf` (f of a loaded BSDF at any direction pairs).
+Fitting [:mod:`pbrmodels.fits`]
+    :func:`fit`, :func:`fit_references` (every option spelled out),
+    :func:`verify` (image-space check), :class:`FitWarning`; the
+    subpackage ``pbrmodels.fits`` has sweeps and plots.
+Scenes and rendering [:mod:`pbrmodels.scenes`, :mod:`pbrmodels.render`, :mod:`pbrmodels.preview`]
+    :func:`material_preview`, :data:`PREVIEW_MATERIALS`,
+    :func:`render_scene`, :func:`load_scene`, :func:`render_previews`.
+Geometry [:mod:`pbrmodels.lowpoly`, :mod:`pbrmodels.normals`]
+    :func:`uv_sphere`, :func:`vertex_normals`, :func:`to_mitsuba_mesh`.
+Comparing images [:mod:`pbrmodels.compare`]
+    :func:`compare_images`, :class:`ImageDifference`, :func:`delta_E_2000`,
+    :func:`rmse`, :func:`relative_mse`, :func:`false_colour`.
+Image I/O [:mod:`pbrmodels.exr`, :mod:`pbrmodels.imaging`]
+    :func:`read_exr`, :func:`write_exr`, :func:`read_image`,
+    :func:`write_png`, :func:`linear_to_srgb`, :func:`srgb_to_linear`.
+Halftoning [:mod:`pbrmodels.halftone`]
+    the module ``pbrmodels.halftone``: ``halftone(image, method, ...)``,
+    ``to_tone``, ``eye_mse`` and every method on its own.
 """
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
 
+import importlib as _importlib
 import warnings as _warnings
 
 # colour-science warns at import when matplotlib (its optional plotting) is absent.
 _warnings.filterwarnings("ignore", message='"Matplotlib" related API features are not available')
 
+from pbrmodels.errors import UserError  # noqa: E402
 from pbrmodels.variant import LLVMVersionError, set_variant  # noqa: E402
 
-__all__ = ["__version__", "register", "set_variant", "LLVMVersionError", "versions"]
+#: Public name → the module that defines it (imported on first access).
+_LAZY = {
+    # sampling a BSDF on a direction set
+    "DirectionSet": "pbrmodels.fits.directions",
+    "default_directions": "pbrmodels.fits.directions",
+    "plane_of_incidence_directions": "pbrmodels.fits.directions",
+    "sample_reference": "pbrmodels.fits.reference",
+    "eval_bsdf": "pbrmodels.fits.reference",
+    # fitting
+    "fit": "pbrmodels.fits.fitting",
+    "fit_references": "pbrmodels.fits.fitting",
+    "FitWarning": "pbrmodels.fits.fitting",
+    "verify": "pbrmodels.fits.verify",
+    # scenes and rendering
+    "material_preview": "pbrmodels.scenes",
+    "PREVIEW_MATERIALS": "pbrmodels.scenes",
+    "render_scene": "pbrmodels.render",
+    "load_scene": "pbrmodels.render",
+    "render_previews": "pbrmodels.preview",
+    # geometry
+    "uv_sphere": "pbrmodels.lowpoly",
+    "to_mitsuba_mesh": "pbrmodels.lowpoly",
+    "vertex_normals": "pbrmodels.normals",
+    # comparing images
+    "compare_images": "pbrmodels.compare",
+    "ImageDifference": "pbrmodels.compare",
+    "delta_E_2000": "pbrmodels.compare",
+    "rmse": "pbrmodels.compare",
+    "relative_mse": "pbrmodels.compare",
+    "false_colour": "pbrmodels.compare",
+    # image I/O
+    "read_exr": "pbrmodels.exr",
+    "write_exr": "pbrmodels.exr",
+    "read_image": "pbrmodels.imaging",
+    "write_png": "pbrmodels.imaging",
+    "linear_to_srgb": "pbrmodels.imaging",
+    "srgb_to_linear": "pbrmodels.imaging",
+}
+
+#: Modules that are part of the public API as a whole (``pbrmodels.halftone``
+#: is the module: a function of the same name here would shadow it).
+_SUBPACKAGES = ("reference", "fits", "halftone")
+
+__all__ = sorted(["__version__", "register", "set_variant", "versions", "LLVMVersionError", "UserError",
+                  *_SUBPACKAGES, *_LAZY])
+
+
+def __getattr__(name: str):
+    """Load a public name, or a public subpackage, on first access (PEP 562)."""
+    if name in _LAZY:
+        value = getattr(_importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    if name in _SUBPACKAGES:
+        return _importlib.import_module(f"pbrmodels.{name}")
+    raise AttributeError(f"module 'pbrmodels' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
 
 
 def register() -> list[str]:
     """Register every pbrmodels plugin for the active Mitsuba variant.
 
-    Returns the plugin names. Raises :class:`RuntimeError` if no variant is set.
+    Returns
+    -------
+    list of str
+        The Mitsuba names of the registered plugins.
+
+    Raises
+    ------
+    RuntimeError
+        If no Mitsuba variant is active.
     """
     import mitsuba as mi
 
@@ -42,7 +153,13 @@ def register() -> list[str]:
 
 
 def versions() -> dict[str, str]:
-    """Versions of pbrmodels and the libraries whose numbers it reproduces."""
+    """Versions of pbrmodels and the libraries whose numbers it reproduces.
+
+    Returns
+    -------
+    dict of str to str
+        Distribution name → version (``"missing"`` if not installed).
+    """
     from importlib.metadata import PackageNotFoundError, version
 
     out = {"pbrmodels": __version__}
