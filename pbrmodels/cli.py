@@ -2,29 +2,82 @@
 
 Each subcommand lives in ``pbrmodels/commands/<name>.py`` and exposes
 ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``; it
-holds no physics. Errors a user can fix (bad input, unwritable output) are
-raised as :class:`pbrmodels.errors.UserError` and printed as one line on
-stderr, with exit status 2 and no traceback.
+holds no physics.
+
+How every command fails (the README's "Bad input" promise), provided here
+once so that a new command gets it by being listed in :data:`COMMANDS`:
+
+* A user's mistake — a :class:`~pbrmodels.errors.UserError`, a bad
+  argument, a plugin's :class:`~pbrmodels.plugins.params.ParameterError`,
+  an :class:`~pbrmodels.variant.LLVMVersionError`, a size Dr.Jit or JAX
+  cannot allocate (:func:`pbrmodels.errors.user_message`) — prints exactly
+  one line, ``pbrmodels COMMAND: error: MESSAGE``, on standard error, nothing
+  on standard output, and exits with status 2. Any other exception is a
+  bug: its traceback is printed and the exit status is 1.
+* The command runs inside :func:`pbrmodels.atomic.transaction`: on failure
+  every file and folder it created is removed and every file it replaced
+  is restored.
+* SIGINT and SIGTERM stop the command at once, even inside a long
+  ``mi.render`` or JAX call: the command runs in a worker thread while the
+  main thread waits; on a signal the main thread rolls the transaction back
+  (:func:`pbrmodels.atomic.abort`), prints one line and ends the process
+  with ``os._exit(130)`` (SIGINT) or ``143`` (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
+import threading
+import traceback
 
-from pbrmodels.errors import UserError
+from pbrmodels.errors import UserError, user_message
 
 #: Subcommand modules under pbrmodels.commands, in the order ``--help`` lists them.
 COMMANDS = ["render", "halftone", "compare", "report", "fit", "fit-sweep"]
 
+#: How often (seconds) the main thread looks at the worker; a signal wakes it sooner.
+_POLL = 0.1
+
+
+class _ArgumentError(Exception):
+    def __init__(self, prog: str, message: str):
+        super().__init__(message)
+        self.prog = prog
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors become one line (no usage block)."""
+
+    def error(self, message):  # noqa: D102 - argparse API
+        raise _ArgumentError(self.prog, message)
+
+
+class _Version(argparse.Action):
+    """``--version``: ``pbrmodels 0.1.0``, then one ``library version`` line each (:func:`pbrmodels.versions`)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import pbrmodels
+
+        for name, version in pbrmodels.versions().items():
+            print(name, version)
+        parser.exit()
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pbrmodels",
         description="Empirical illumination models next to physically based references.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    parser.add_argument("--version", action=_Version, help="print the versions of pbrmodels and of the "
+                        "libraries whose numbers it reproduces, and exit")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
     for name in COMMANDS:
         module = importlib.import_module(f"pbrmodels.commands.{name.replace('-', '_')}")
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
@@ -33,17 +86,89 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _error_line(command: str, message: str) -> None:
+    print(f"pbrmodels {command}: error: {message}", file=sys.stderr, flush=True)
+
+
+def run_command(command: str, work) -> int:
+    """Run ``work()`` (a command's body, returning its exit status) with the
+    failure rules of the module docstring; returns the exit status. Used by
+    :func:`main`; a tool that wraps a command can call it too."""
+    from pbrmodels import atomic
+
     try:
-        return int(args._run(args) or 0)
-    except UserError as error:
-        print(f"pbrmodels {args.command}: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"pbrmodels {args.command}: interrupted", file=sys.stderr)
+        with atomic.transaction():
+            return int(work() or 0)
+    except atomic.Interrupted:  # the main thread is already cleaning up and exiting
         return 130
+    except KeyboardInterrupt:
+        print(f"pbrmodels {command}: interrupted", file=sys.stderr, flush=True)
+        return 130
+    except SystemExit as exit_:
+        return exit_.code if isinstance(exit_.code, int) else (0 if exit_.code is None else 1)
+    except Exception as error:  # noqa: BLE001 - every exception is reported here, once
+        message = user_message(error)
+        if message is None:
+            traceback.print_exc()
+            _error_line(command, f"internal error ({type(error).__name__}); the traceback above is a bug report")
+            return 1
+        _error_line(command, message)
+        return 2
+
+
+def _interruptible(command: str, work) -> int:
+    """:func:`run_command` in a worker thread; the main thread handles SIGINT/SIGTERM."""
+    from pbrmodels import atomic
+
+    result: dict[str, int] = {}
+
+    def target():
+        result["status"] = run_command(command, work)
+
+    def on_signal(signum, frame):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        atomic.abort()  # partial outputs removed; the lock stays taken until exit
+        name = signal.Signals(signum).name
+        print(f"pbrmodels {command}: interrupted ({name}); no partial output left", file=sys.stderr)
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001 - exiting anyway
+                pass
+        os._exit(128 + signum)
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        worker = threading.Thread(target=target, name=f"pbrmodels {command}", daemon=True)
+        worker.start()
+        while worker.is_alive():
+            worker.join(_POLL)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    return result.get("status", 1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` (default ``sys.argv[1:]``), run the command, return its exit status."""
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except _ArgumentError as error:
+        command = error.prog.removeprefix("pbrmodels").strip() or None
+        where = f"pbrmodels {command}" if command else "pbrmodels"
+        print(f"{where}: error: {error} (see {where} --help)", file=sys.stderr, flush=True)
+        return 2
+    except SystemExit as exit_:  # --help, --version
+        return exit_.code if isinstance(exit_.code, int) else 0
+
+    def work():
+        return args._run(args)
+
+    if threading.current_thread() is threading.main_thread():
+        return _interruptible(args.command, work)
+    return run_command(args.command, work)
 
 
 if __name__ == "__main__":  # pragma: no cover

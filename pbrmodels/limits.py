@@ -1,0 +1,226 @@
+"""Bounds on what a user may ask for, checked before any work starts.
+
+Every command that takes a seed, a sample count, a pass or step count or an
+image size checks it here, so that the same mistake gets the same one-line
+message everywhere and nothing absurd reaches Dr.Jit, Mitsuba or JAX. Each
+validator returns the checked value (converted to ``int`` or ``float``) or
+raises :class:`~pbrmodels.errors.UserError` naming the option, the value
+given and the allowed range.
+
+How to use them (new commands and options, please do the same)::
+
+    from pbrmodels import limits
+
+    def run(args):
+        seed = limits.seed(args.seed)                          # [0, 2**32)
+        spp = limits.spp(args.spp)                             # [1, MAX_SPP]
+        workers = limits.positive_int(args.workers, "--workers", maximum=256)
+        tol = limits.positive_float(args.target_error, "--target-error")
+        width, height = limits.resolution(args.resolution)     # each in [1, MAX_SIDE]
+        limits.check_image_memory(width, height, channels=5)   # against free memory
+
+and inside library code that learns a size late (an XML film's resolution
+after ``-D resx=...``), :func:`check_render` before ``mi.render``:
+:func:`pbrmodels.render.render_scene` already calls it, so every command
+that renders through it is covered.
+
+Argparse ``type=`` functions (:func:`seed_type`, :func:`spp_type`,
+:func:`positive_int_type`) give the same checks at parse time, reported by
+the CLI as one line.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pbrmodels.errors import UserError
+
+#: Seeds are 32-bit: Mitsuba's samplers hash them with ``sample_tea_32``.
+SEED_LIMIT = 2**32
+#: Samples per pixel beyond which a render would take days on any machine.
+MAX_SPP = 2**24
+#: The largest image side accepted (a 65536 × 65536 float32 RGB image is 48 GiB).
+MAX_SIDE = 2**16
+#: Dr.Jit arrays hold at most 2**32 - 1 entries; one ``mi.render`` call
+#: traces ``pixels × spp`` samples in one wavefront.
+MAX_WAVEFRONT = 2**32 - 1
+#: Bytes per pixel and channel a render needs at peak (float32 film
+#: accumulator, weights and output tensor; float64 pass sums in NumPy).
+BYTES_PER_CHANNEL = 4 * 3 + 8 * 2
+#: Fraction of the available memory a single image may take.
+MEMORY_FRACTION = 0.5
+
+
+def _integer(value, option: str) -> int:
+    if isinstance(value, bool):
+        raise UserError(f"{option} must be an integer, got {value!r}")
+    if isinstance(value, float):
+        if not (math.isfinite(value) and value == int(value)):
+            raise UserError(f"{option} must be an integer, got {value!r}")
+        return int(value)
+    try:
+        return int(str(value).strip(), 10) if isinstance(value, str) else int(value)
+    except (TypeError, ValueError, OverflowError):
+        raise UserError(f"{option} must be an integer, got {value!r}") from None
+
+
+def integer(value, option: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
+    """``value`` as an int in [minimum, maximum] (either bound optional)."""
+    number = _integer(value, option)
+    if (minimum is not None and number < minimum) or (maximum is not None and number > maximum):
+        lo = "-∞" if minimum is None else str(minimum)
+        hi = "∞" if maximum is None else _big(maximum)
+        raise UserError(f"{option} must be an integer in [{lo}, {hi}], got {_big(number)}")
+    return number
+
+
+def _big(number: int) -> str:
+    if abs(number) >= 2**20:
+        exponent = math.log2(abs(number)) if number else 0
+        if exponent == int(exponent):
+            return f"{number} (2^{int(exponent)})"
+    return str(number)
+
+
+def positive_int(value, option: str, *, maximum: int | None = None) -> int:
+    """``value`` as an int in [1, maximum]."""
+    return integer(value, option, minimum=1, maximum=maximum)
+
+
+def seed(value, option: str = "--seed") -> int:
+    """A sampler seed: an integer in [0, 2**32)."""
+    return integer(value, option, minimum=0, maximum=SEED_LIMIT - 1)
+
+
+def spp(value, option: str = "--spp", *, maximum: int = MAX_SPP) -> int:
+    """Samples per pixel: an integer in [1, :data:`MAX_SPP`]."""
+    return positive_int(value, option, maximum=maximum)
+
+
+def number(value, option: str, *, minimum: float | None = None, maximum: float | None = None,
+           low_open: bool = False, high_open: bool = False) -> float:
+    """``value`` as a finite float in the interval given (closed unless ``low_open`` / ``high_open``)."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise UserError(f"{option} must be a number, got {value!r}") from None
+    bad = not math.isfinite(x)
+    if minimum is not None:
+        bad |= x <= minimum if low_open else x < minimum
+    if maximum is not None:
+        bad |= x >= maximum if high_open else x > maximum
+    if bad:
+        lo = "(-∞" if minimum is None else f"{'(' if low_open else '['}{minimum:g}"
+        hi = "∞)" if maximum is None else f"{maximum:g}{')' if high_open else ']'}"
+        raise UserError(f"{option} must be a finite number in {lo}, {hi}, got {value!r}")
+    return x
+
+
+def positive_float(value, option: str, *, maximum: float | None = None) -> float:
+    """``value`` as a finite float > 0 (and ≤ ``maximum``)."""
+    return number(value, option, minimum=0.0, low_open=True, maximum=maximum)
+
+
+def resolution(size, option: str = "--resolution", *, maximum: int = MAX_SIDE) -> tuple[int, int]:
+    """``(width, height)``, each an integer in [1, :data:`MAX_SIDE`]."""
+    try:
+        width, height = size
+    except (TypeError, ValueError):
+        raise UserError(f"{option} needs two integers W H, got {size!r}") from None
+    return (positive_int(width, f"{option} width", maximum=maximum),
+            positive_int(height, f"{option} height", maximum=maximum))
+
+
+# ---------------------------------------------------------------- memory
+
+def available_memory() -> int:
+    """Bytes this process may still allocate: the smaller of the system's
+    ``MemAvailable`` and the cgroup's limit minus its usage (Linux); 16 GiB
+    where neither can be read."""
+    candidates = []
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    candidates.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    for limit_file, usage_file in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                                   ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                                    "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            with open(limit_file) as f:
+                text = f.read().strip()
+            if text != "max" and int(text) < 2**60:
+                with open(usage_file) as f:
+                    candidates.append(max(0, int(text) - int(f.read().strip())))
+                break
+        except (OSError, ValueError):
+            continue
+    return min(candidates) if candidates else 16 * 2**30
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.1f} GiB" if n >= 2**28 else f"{n / 2**20:.0f} MiB"
+
+
+def check_image_memory(width: int, height: int, channels: int = 3, *, what: str = "the image",
+                       bytes_per_channel: int = BYTES_PER_CHANNEL) -> int:
+    """Raise :class:`UserError` unless a ``width × height × channels`` image
+    (``bytes_per_channel`` bytes each, at peak) fits in
+    :data:`MEMORY_FRACTION` of :func:`available_memory`. Returns the bytes needed."""
+    pixels = int(width) * int(height)
+    if pixels > MAX_WAVEFRONT:
+        raise UserError(f"{what} of {width}×{height} pixels has more than 2^32 pixels, "
+                        "more than Dr.Jit can address")
+    need = pixels * int(channels) * int(bytes_per_channel)
+    have = available_memory()
+    if need > MEMORY_FRACTION * have:
+        raise UserError(f"{what} of {width}×{height} pixels × {channels} channels needs about {_gib(need)}; "
+                        f"this machine has {_gib(have)} available")
+    return need
+
+
+def check_render(width: int, height: int, spp: int, channels: int = 5, *, passes: bool = True) -> None:
+    """Checks before a Mitsuba render of ``width × height`` at ``spp``: the
+    sides and spp in range, the image in memory, and (when the render is a
+    single ``mi.render`` call, ``passes`` false) the ``pixels × spp``
+    wavefront within Dr.Jit's 2^32 entries."""
+    integer(width, "the image width", minimum=1, maximum=MAX_SIDE)
+    integer(height, "the image height", minimum=1, maximum=MAX_SIDE)
+    spp_checked = positive_int(spp, "spp", maximum=MAX_SPP)
+    check_image_memory(width, height, channels, what="the render")
+    if not passes and int(width) * int(height) * spp_checked > MAX_WAVEFRONT:
+        raise UserError(f"{width}×{height} pixels at {spp_checked} spp is more than 2^32 samples in one "
+                        "render call; use fewer spp or a smaller image")
+
+
+# ---------------------------------------------------------------- argparse types
+
+def _argparse_type(check, name: str):
+    import argparse
+
+    def convert(text):
+        try:
+            return check(text)
+        except UserError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+
+    convert.__name__ = name
+    return convert
+
+
+def seed_type(option: str = "--seed"):
+    """An argparse ``type=`` that accepts a seed in [0, 2**32)."""
+    return _argparse_type(lambda text: seed(text, option), "seed")
+
+
+def spp_type(option: str = "--spp"):
+    """An argparse ``type=`` that accepts samples per pixel in [1, MAX_SPP]."""
+    return _argparse_type(lambda text: spp(text, option), "spp")
+
+
+def positive_int_type(option: str, maximum: int | None = None):
+    """An argparse ``type=`` that accepts an integer in [1, maximum]."""
+    return _argparse_type(lambda text: positive_int(text, option, maximum=maximum), "positive int")
+
