@@ -1,0 +1,204 @@
+"""The MERL reader (pbrmodels.measured) and the ``merl`` BSDF plugin.
+
+No MERL file is committed or downloaded: tables are built from analytic
+BSDFs with :func:`pbrmodels.measured.tabulate_bsdf` once per session and
+written to a temporary file.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pbrmodels import measured
+from pbrmodels.errors import UserError
+from pbrmodels.measured import MERL_SCALE, MERL_SHAPE
+
+CONDUCTOR = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"}
+PLASTIC = {"type": "roughplastic", "distribution": "beckmann", "alpha": 0.1,
+           "diffuse_reflectance": {"type": "rgb", "value": [0.35, 0.12, 0.08]}}
+
+
+@pytest.fixture(scope="session")
+def merl_files(tmp_path_factory):
+    """{name: (path, MerlData, analytic dict)} for a conductor and a plastic, tabulated once."""
+    folder = tmp_path_factory.mktemp("merl")
+    out = {}
+    for name, bsdf in (("conductor", CONDUCTOR), ("plastic", PLASTIC)):
+        data = measured.tabulate_bsdf(bsdf)
+        path = measured.write_merl(folder / f"{name}.binary", data.f, data.valid)
+        out[name] = (path, data, bsdf)
+    return out
+
+
+def published_index(theta_in, phi_in, theta_out, phi_out):
+    """The flat index exactly as MERL's BRDFRead.cpp computes it (acos, rotate_vector, int())."""
+    def vec(t, p):
+        return np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+
+    def rotate(v, axis, angle):  # Rodrigues, as rotate_vector()
+        axis = np.broadcast_to(axis, v.shape)
+        c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
+        return v * c + np.cross(axis, v) * s + axis * np.sum(axis * v, -1, keepdims=True) * (1 - c)
+
+    w_in, w_out = vec(theta_in, phi_in), vec(theta_out, phi_out)
+    half = (w_in + w_out) / 2
+    half /= np.linalg.norm(half, axis=-1, keepdims=True)
+    theta_half = np.arccos(half[:, 2])
+    phi_half = np.arctan2(half[:, 1], half[:, 0])
+    temp = rotate(w_in, np.array([0.0, 0.0, 1.0]), -phi_half)
+    diff = rotate(temp, np.array([0.0, 1.0, 0.0]), -theta_half)
+    theta_diff = np.arccos(np.clip(diff[:, 2], -1, 1))
+    phi_diff = np.arctan2(diff[:, 1], diff[:, 0])
+    i_h = np.clip(np.sqrt(theta_half / (np.pi / 2) * 90 * 90).astype(int), 0, 89)
+    i_d = np.clip((theta_diff / (np.pi / 2) * 90).astype(int), 0, 89)
+    phi_diff = np.where(phi_diff < 0, phi_diff + np.pi, phi_diff)
+    i_p = np.clip((phi_diff / np.pi * 180).astype(int), 0, 179)
+    return i_p + 180 * (i_d + 90 * i_h)
+
+
+# ---------------------------------------------------------------- test01: the file format
+
+
+def test01_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    f = rng.random((*MERL_SHAPE, 3)) * 3.0
+    valid = rng.random(MERL_SHAPE) > 0.2
+    path = measured.write_merl(tmp_path / "x.binary", f, valid)
+    raw = path.read_bytes()
+    assert np.frombuffer(raw, "<i4", 3).tolist() == [90, 90, 180]
+    blocks = np.frombuffer(raw, "<f8", offset=12).reshape(3, -1)
+    k = 17 + 180 * (5 + 90 * 40)  # φd + 180·(θd + 90·θh)
+    assert blocks[1, k] == (f[40, 5, 17, 1] / MERL_SCALE[1] if valid[40, 5, 17] else -1.0)
+    data = measured.read_merl(path)
+    assert np.array_equal(data.valid, valid) and data.n_valid == valid.sum()
+    np.testing.assert_allclose(data.f[valid], f[valid], rtol=1e-14)
+    assert np.all(data.f[~valid] < 0) and data.path == str(path)
+
+
+def _write_raw(path, header=(90, 90, 180), values=None, cut=0):
+    values = np.ones(3 * measured.MERL_BINS) if values is None else values
+    raw = np.asarray(header, "<i4").tobytes() + np.asarray(values, "<f8").tobytes()
+    path.write_bytes(raw[:len(raw) - cut])
+    return path
+
+
+@pytest.mark.parametrize("case,message", [
+    ("missing", "no such file"),
+    ("folder", "is a folder"),
+    ("short_header", "shorter than the 12-byte header"),
+    ("truncated", "is truncated"),
+    ("too_long", "is too long"),
+    ("header", "wrong header: bins 90 90 360"),
+    ("nan", "every value is NaN"),
+    ("no_valid", "has no valid bin"),
+])
+def test01_bad_files_name_the_file_and_the_problem(tmp_path, case, message):
+    path = tmp_path / "bad.binary"
+    n = 3 * measured.MERL_BINS
+    if case == "folder":
+        path.mkdir()
+    elif case == "short_header":
+        path.write_bytes(b"\x5a\x00\x00")
+    elif case == "truncated":
+        _write_raw(path, cut=8)
+    elif case == "too_long":
+        _write_raw(path, values=np.ones(n + 1))
+    elif case == "header":
+        _write_raw(path, header=(90, 90, 360))
+    elif case == "nan":
+        _write_raw(path, values=np.full(n, np.nan))
+    elif case == "no_valid":
+        values = np.ones(n)
+        values[2 * measured.MERL_BINS:] = -1.0  # blue unmeasured everywhere
+        _write_raw(path, values=values)
+    with pytest.raises(UserError, match=message) as error:
+        measured.read_merl(path)
+    assert str(path) in str(error.value) and "\n" not in str(error.value)
+
+
+# ---------------------------------------------------------------- test02: angles and bins
+
+
+def test02_half_diff_inverts_directions():
+    rng = np.random.default_rng(1)
+    n = 20_000
+    theta_h = rng.uniform(0, np.pi / 2, n)
+    theta_d = rng.uniform(0, np.pi / 2, n)
+    phi_d, phi_h = rng.uniform(-np.pi, np.pi, (2, n))
+    wi, wo = measured.directions_from_half_diff(theta_h, theta_d, phi_d, phi_h)
+    np.testing.assert_allclose(np.linalg.norm(wi, axis=1), 1, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(wo, axis=1), 1, atol=1e-12)
+    got = measured.half_diff_from_directions(wi, wo)
+    for a, b in zip(got, (theta_h, phi_h, theta_d, phi_d)):
+        np.testing.assert_allclose(np.angle(np.exp(1j * (a - b))), 0, atol=1e-9)
+    # swapping wi and wo (reciprocity) only turns φd by π
+    swapped = measured.half_diff_from_directions(wo, wi)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (swapped[3] - phi_d - np.pi))), 0, atol=1e-9)
+
+
+def test02_index_matches_the_published_reader():
+    rng = np.random.default_rng(2)
+    n = 50_000
+    t_in, t_out = np.arccos(rng.random(n)), np.arccos(rng.random(n))
+    p_in, p_out = rng.uniform(0, 2 * np.pi, (2, n))
+
+    def vec(t, p):
+        return np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+
+    theta_h, _, theta_d, phi_d = measured.half_diff_from_directions(vec(t_in, p_in), vec(t_out, p_out))
+    ours = measured.merl_index(theta_h, theta_d, phi_d)
+    theirs = published_index(t_in, p_in, t_out, p_out)
+    # differences could only come from float rounding exactly at a bin edge
+    assert np.count_nonzero(ours != theirs) <= 5
+
+
+def test02_bin_centres_index_their_own_bin():
+    theta_h, theta_d, phi_d = measured.bin_centres()
+    assert theta_h.shape == theta_d.shape == phi_d.shape == MERL_SHAPE
+    index = measured.merl_index(theta_h, theta_d, phi_d)
+    assert np.array_equal(index.ravel(), np.arange(measured.MERL_BINS))
+    u = measured.merl_coordinates(theta_h[:, :1, :1], theta_d[:1, :, :1], phi_d[:1, :1, :])
+    for axis, n in zip(u, MERL_SHAPE):
+        np.testing.assert_allclose(axis.ravel(), np.arange(n), atol=1e-9)
+    # θh's non-linear spacing: edges (i/90)² π/2
+    assert math.isclose(theta_h[1, 0, 0], (1.5 / 90) ** 2 * np.pi / 2)
+
+
+def test02_bin_solid_angles_match_a_histogram_of_uniform_pairs():
+    """dωi dωo = 4 cos θd sin θh sin θd dθh dφh dθd dφd, checked by counting."""
+    measure = measured.bin_solid_angles()
+    assert math.isclose(measure.sum(), 8 * np.pi ** 2, rel_tol=1e-12)
+    rng = np.random.default_rng(3)
+    n = 1_500_000
+    wi, wo = (v / np.linalg.norm(v, axis=1, keepdims=True) for v in rng.standard_normal((2, n, 3)))
+    theta_h, _, theta_d, phi_d = measured.half_diff_from_directions(wi, wo)
+    keep = theta_h <= np.pi / 2
+    counts = np.bincount(measured.merl_index(theta_h[keep], theta_d[keep], phi_d[keep]),
+                         minlength=measured.MERL_BINS).reshape(MERL_SHAPE)
+    expected = measure * n / (4 * np.pi) ** 2  # uniform on sphere × sphere: density 1/(16π²)
+    # marginals over the other two axes, and a coarse 3D grid, within 5σ of Poisson noise
+    for axes in ((1, 2), (0, 2), (0, 1)):
+        got, want = counts.sum(axes), expected.sum(axes)
+        assert np.all(np.abs(got - want) <= 5 * np.sqrt(want) + 1), axes
+    coarse = lambda a: a.reshape(9, 10, 9, 10, 9, 20).sum((1, 3, 5))  # noqa: E731
+    got, want = coarse(counts), coarse(expected)
+    assert np.all(np.abs(got - want) <= 5 * np.sqrt(want) + 1)
+
+
+def test02_tabulate_marks_the_horizon_and_keeps_eval(merl_files, llvm):
+    import drjit as dr
+    import mitsuba as mi
+
+    _, data, bsdf = merl_files["conductor"]
+    wi, wo = measured.directions_from_half_diff(*measured.bin_centres())
+    above = ((wi[:, 2] > 0) & (wo[:, 2] > 0)).reshape(MERL_SHAPE)
+    assert np.array_equal(data.valid, above)
+    assert data.valid[:, 0, :].all() and not data.valid[89, 89, :].any()
+    pick = np.random.default_rng(5).choice(np.flatnonzero(above), 1000)
+    si = dr.zeros(mi.SurfaceInteraction3f, len(pick))
+    si.wi = mi.Vector3f(wi[pick].T.astype(np.float32))
+    value = np.asarray(mi.load_dict(bsdf).eval(mi.BSDFContext(), si, mi.Vector3f(wo[pick].T.astype(np.float32))))
+    np.testing.assert_allclose(data.f.reshape(-1, 3)[pick], value.T / wo[pick, 2:], rtol=1e-5)
