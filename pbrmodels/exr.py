@@ -8,15 +8,18 @@ the header as strings under ``pbrmodels:<key>``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import OpenEXR
 
 from pbrmodels.atomic import atomic_path
-from pbrmodels.errors import UserError
+from pbrmodels.errors import UserError, one_line
 
 _CHANNELS = {1: "Y", 3: "RGB", 4: "RGBA"}
 
@@ -75,12 +78,20 @@ def read_exr(path: str | os.PathLike) -> tuple[np.ndarray, dict[str, np.ndarray]
     path = Path(path)
     if not path.is_file():
         raise UserError(f"no such EXR file: {str(path)!r}")
-    try:
-        with OpenEXR.File(str(path), separate_channels=True) as exr:
-            header = dict(exr.header())
-            raw = {name: np.asarray(ch.pixels, dtype=np.float32) for name, ch in exr.channels().items()}
-    except Exception as error:  # OpenEXR raises plain exceptions for corrupt files
-        raise UserError(f"cannot read EXR {str(path)!r}: {error}") from None
+    with _library_output() as noise:
+        try:
+            with OpenEXR.File(str(path), separate_channels=True) as exr:
+                header = dict(exr.header())
+                raw = {name: np.asarray(ch.pixels, dtype=np.float32) for name, ch in exr.channels().items()}
+            failure = None
+        except Exception as error:  # OpenEXR raises plain exceptions for corrupt files
+            failure = error
+    damaged = any(word in noise.text for word in ("EXR_ERR", "Exception", "corrupt"))
+    if failure is not None or damaged:
+        said = one_line(noise.text or str(failure))
+        why = ("the file is truncated or corrupt" if damaged or "part" in str(failure)
+               else "not an OpenEXR file")
+        raise UserError(f"cannot read EXR {str(path)!r}: {why} (OpenEXR: {said[:300]})")
     groups: dict[str, dict[str, np.ndarray]] = {}
     for name, data in raw.items():
         layer, _, channel = name.rpartition(".")
@@ -95,6 +106,36 @@ def read_exr(path: str | os.PathLike) -> tuple[np.ndarray, dict[str, np.ndarray]
             except (TypeError, ValueError):
                 metadata[key[10:]] = value
     return image, layers, metadata
+
+
+class _Captured:
+    text = ""
+
+
+@contextlib.contextmanager
+def _library_output():
+    """Capture what C++ libraries (OpenEXR) print on file descriptors 1 and 2
+    while the block runs, so that their chunk errors and warnings reach
+    neither stream; the text is in the yielded object's ``text`` afterwards.
+    Process-wide for its (short) duration: another thread's output in that
+    window is captured too."""
+    captured = _Captured()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    with tempfile.TemporaryFile() as sink:
+        saved = [os.dup(1), os.dup(2)]
+        try:
+            os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), 2)
+            yield captured
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            sink.seek(0)
+            captured.text = sink.read().decode("utf-8", "replace").strip()
 
 
 def _stack(channels: dict[str, np.ndarray]) -> np.ndarray:
