@@ -16,10 +16,18 @@ neighbouring pixels, which other threads write too, so the order of the
 additions, and the last bits of a pixel, vary from run to run. The scenes
 in ``data/scenes`` therefore use ``box``.
 
-When asked to show progress, long renders are split into passes of at most
-:data:`PASS_SAMPLES` samples (pixels × spp), averaged in a fixed order;
-pass 0 uses ``seed`` itself (a one-pass render equals ``mi.render(scene,
-spp=spp, seed=seed)``), pass k > 0 a seed derived from (seed, k).
+Renders in passes: :func:`render_converged` renders a plan of passes
+(:mod:`pbrmodels.convergence`: independent seeds, at most
+:data:`PASS_SAMPLES` samples each), merges them in pass order into the image
+and its per-pixel standard error, and stops at a target error, a maximum
+spp or a time limit. The passes run in-process or, through
+:mod:`pbrmodels.distributed`, on Dask workers, which receive the XML scene
+and the files it references as bytes (:mod:`pbrmodels.scene_files`); the
+image is the same pixel for pixel either way. Pass 0 uses ``seed`` itself
+(a one-pass render equals ``mi.render(scene, spp=spp, seed=seed)``), pass
+k > 0 a seed derived from (seed, k). :func:`render_scene` without progress
+is one ``mi.render`` call; with progress it is :func:`render_converged` of
+the fixed plan.
 """
 
 from __future__ import annotations
@@ -30,12 +38,20 @@ import re
 import time
 from pathlib import Path
 
+from collections import OrderedDict
+from dataclasses import dataclass
+
 import numpy as np
 
+from pbrmodels.convergence import (DEFAULT_MAX_SPP, ERROR_STATISTIC, Pass, PassPlan, PassSums, StoppingRule,
+                                   check_max_spp, pass_seed, pass_spp_for)
 from pbrmodels.errors import UserError
 
 #: Samples (pixels × spp) per rendering pass; larger renders are split and show progress.
 PASS_SAMPLES = 1 << 22
+
+__all__ = ["render_scene", "render_converged", "Converged", "PassRenderer", "load_scene", "load_integrator",
+           "split_layers", "channel_names", "mitsuba_message", "pass_seed"]
 
 _LOCATION = re.compile(r"\[[\w.]+:\d+\]\s*")
 
@@ -92,23 +108,6 @@ def load_integrator(spec):
     return integrator
 
 
-def pass_plan(spp: int, pixels: int, pass_samples: int | None = None) -> list[int]:
-    """Samples per pixel of each pass: as few passes as keep each under
-    ``pass_samples`` (default :data:`PASS_SAMPLES`) samples, sizes differing by at most one."""
-    pass_samples = pass_samples or PASS_SAMPLES
-    passes = max(1, min(spp, math.ceil(spp * pixels / pass_samples)))
-    base, extra = divmod(spp, passes)
-    return [base + (1 if k < extra else 0) for k in range(passes)]
-
-
-def pass_seed(seed: int, k: int) -> int:
-    """The sampler seed of pass ``k``: ``seed`` itself for k = 0, otherwise a
-    32-bit seed derived from (seed, k), independent of other seeds' passes."""
-    if k == 0:
-        return int(seed)
-    return int(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, k]).generate_state(1)[0])
-
-
 def channel_names(integrator, channels: int) -> list[str]:
     """Names of the channels ``mi.render`` returns for ``integrator``:
     R, G, B, then its AOVs (an ``aov`` integrator's ``albedo.R`` ...;
@@ -139,9 +138,9 @@ def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None =
     ``integrator`` (a plugin name, load_dict dictionary or ``mi.Integrator``)
     replaces the scene's own; ``parameters`` fill an XML file's ``$name``
     defaults; ``spp`` ``None`` takes the scene sampler's sample count.
-    ``progress`` (a text stream such as ``sys.stderr``) splits a long render
-    into passes and shows a progress bar; ``label`` names it there. Without
-    it the render is one ``mi.render`` call.
+    ``progress`` (a text stream such as ``sys.stderr``) renders in passes
+    (:func:`render_converged`, fixed plan) and shows a progress bar;
+    ``label`` names it there. Without it the render is one ``mi.render`` call.
 
     Sets ``variant`` first when given (through :func:`pbrmodels.set_variant`,
     which checks the LLVM and registers the plugins). Returns ``(image,
@@ -151,12 +150,27 @@ def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None =
     The same seed, spp and variant give identical pixels (with a ``box``
     reconstruction filter, see the module docstring).
     """
+    if progress is not None:
+        result = render_converged(scene, spp=spp, seed=seed, variant=variant, integrator=integrator,
+                                  parameters=parameters, progress=progress, label=label)
+        return result.image, result.metadata
+    import mitsuba as mi
+
+    check_max_spp(spp, "spp")
+    scene, integrator = _prepare(scene, variant, integrator, parameters)
+    spp = spp if spp is not None else int(scene.sensors()[0].sampler().sample_count())
+    start = time.perf_counter()
+    array = np.array(mi.render(scene, integrator=integrator, spp=spp, seed=seed), dtype=np.float32)
+    return array, _metadata(scene, integrator, array, spp=spp, seed=seed, passes=1,
+                            seconds=time.perf_counter() - start)
+
+
+def _prepare(scene, variant, integrator, parameters):
+    """(mi.Scene, mi.Integrator): the variant set, the scene loaded, the integrator built."""
     import mitsuba as mi
 
     import pbrmodels
 
-    if spp is not None and (not isinstance(spp, (int, np.integer)) or spp <= 0):
-        raise UserError(f"spp must be a positive integer, got {spp}")
     if variant is not None and mi.variant() != variant:
         try:
             pbrmodels.set_variant(variant)
@@ -172,39 +186,218 @@ def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None =
     elif isinstance(scene, (str, os.PathLike)):
         scene = load_scene(scene, parameters)
     integrator = load_integrator(integrator) if integrator is not None else scene.integrator()
-    sensor = scene.sensors()[0]
-    if spp is None:
-        spp = int(sensor.sampler().sample_count())
-    width, height = (int(v) for v in sensor.film().crop_size())
+    return scene, integrator
 
-    # ---------------------------------------------------- passes
-    plan = pass_plan(spp, width * height) if progress is not None else [spp]
-    bar = _ProgressBar(progress, label, len(plan)) if len(plan) > 1 else None
+
+def _metadata(scene, integrator, array, **fields) -> dict:
+    import mitsuba as mi
+
+    import pbrmodels
+
+    width, height = (int(v) for v in scene.sensors()[0].film().crop_size())
+    return {"variant": mi.variant(), **{k: (round(v, 3) if k == "seconds" else v) for k, v in fields.items()},
+            "resolution": [width, height], "channels": channel_names(integrator, array.shape[2]),
+            "versions": pbrmodels.versions()}
+
+
+# ---------------------------------------------------------------- renders in passes
+
+@dataclass
+class Converged:
+    """A render in passes: ``image`` (H, W, C) float32, the mean of the
+    passes; ``stderr`` (H, W, C) float32, its per-pixel standard error
+    (``None`` after a single pass); ``metadata`` as :func:`render_scene`'s,
+    plus ``pass_spp``, ``error`` (:func:`pbrmodels.convergence.relative_error`),
+    ``error_statistic``, ``target_error``, ``target_reached``, ``max_spp``,
+    ``max_time``, ``stopped`` (``"spp"``, ``"target_error"``, ``"max_spp"`` or
+    ``"max_time"``) and ``executor``."""
+
+    image: np.ndarray
+    stderr: np.ndarray | None
+    metadata: dict
+
+    @property
+    def layers(self) -> dict[str, np.ndarray]:
+        """The standard error as the EXR layer :data:`~pbrmodels.convergence.STDERR_LAYER` (RGB part)."""
+        from pbrmodels.convergence import STDERR_LAYER
+
+        return {} if self.stderr is None else {STDERR_LAYER: self.stderr[..., :3]}
+
+
+#: Loaded (scene, integrator) pairs of this process, by what they were loaded from (a worker's cache).
+_LOADED: OrderedDict = OrderedDict()
+_LOADED_MAX = 4
+
+
+@dataclass(frozen=True)
+class PassRenderer:
+    """The pure task of one pass: ``renderer(Pass) -> (H, W, C) float32``.
+
+    Holds what a worker needs, by value: the scene (:class:`~pbrmodels.scene_files.SceneFiles`,
+    or a picklable ``load_dict`` dictionary), its XML ``parameters`` (sorted
+    pairs), the ``integrator`` spec (``None``: the scene's own), ``aovs`` (an
+    ``aov`` integrator's ``aovs`` string wrapped around it, or ``None``) and
+    the ``variant``. A process loads each scene once (a small cache).
+    """
+
+    scene: object
+    parameters: tuple = ()
+    integrator: object = None
+    aovs: str | None = None
+    variant: str = "llvm_ad_rgb"
+
+    def __call__(self, p: Pass) -> np.ndarray:
+        import mitsuba as mi
+
+        scene, integrator = self.loaded()
+        return np.array(mi.render(scene, integrator=integrator, spp=p.spp, seed=p.seed), dtype=np.float32)
+
+    def loaded(self):
+        import json
+
+        import mitsuba as mi
+
+        import pbrmodels
+        from pbrmodels.scene_files import SceneFiles
+
+        if mi.variant() != self.variant:
+            pbrmodels.set_variant(self.variant)
+        source = self.scene.digest if isinstance(self.scene, SceneFiles) else json.dumps(self.scene, default=repr)
+        key = (source, self.parameters, json.dumps(self.integrator), self.aovs, self.variant)
+        if key not in _LOADED:
+            scene = self.scene.materialize() if isinstance(self.scene, SceneFiles) else self.scene
+            scene, integrator = _prepare(scene, None, self.integrator, dict(self.parameters))
+            if self.aovs:
+                integrator = load_integrator({"type": "aov", "aovs": self.aovs, "integrator": integrator})
+            _LOADED[key] = (scene, integrator)
+            while len(_LOADED) > _LOADED_MAX:
+                _LOADED.popitem(last=False)
+        _LOADED.move_to_end(key)
+        return _LOADED[key]
+
+
+def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
+                     integrator=None, aovs: str | None = None, parameters: dict | None = None,
+                     target_error: float | None = None, max_spp: int | None = None,
+                     max_time: float | None = None, pass_spp: int | None = None, executor=None,
+                     progress=None, label: str = "") -> Converged:
+    """Render ``scene`` in passes until its error, spp or time limit; see the module docstring.
+
+    Parameters
+    ----------
+    scene : str, os.PathLike, dict or mitsuba.Scene
+        An XML file (``parameters`` fill its ``$name`` defaults), a
+        ``load_dict`` dictionary or a loaded scene (in-process only).
+    spp : int, optional
+        Without ``target_error``: the samples per pixel (default: the
+        scene's), at most ``max_spp``. With it: the spp limit when
+        ``max_spp`` is not given (default :data:`~pbrmodels.convergence.DEFAULT_MAX_SPP`).
+    integrator : str, dict or mitsuba.Integrator, optional
+        Replaces the scene's own (a plugin name or dictionary on workers).
+    aovs : str, optional
+        Wrap the integrator in Mitsuba's ``aov`` integrator with these AOVs.
+    target_error : float, optional
+        Stop once :func:`~pbrmodels.convergence.relative_error` is at most this.
+    max_spp, max_time : optional
+        Stop at this many samples per pixel / seconds.
+    pass_spp : int, optional
+        Samples per pixel of each pass (default :func:`~pbrmodels.convergence.pass_spp_for`).
+    executor : optional
+        A :mod:`pbrmodels.distributed` executor (default: in-process).
+    progress : text stream, optional
+        Shows one progress bar (passes done of planned), named ``label``.
+
+    Returns
+    -------
+    Converged
+    """
+    from pbrmodels.convergence import check_max_time, check_target_error
+    from pbrmodels.distributed import InProcess
+    from pbrmodels.scene_files import scene_files
+
+    check_max_spp(spp, "spp")
+    check_max_spp(max_spp)
+    check_target_error(target_error, "target_error")
+    check_max_time(max_time, "max_time")
+    executor = executor or InProcess()
+    parameters = dict(parameters or {})
+    loaded, loaded_integrator = _prepare(scene, variant, integrator, parameters)
+    import mitsuba as mi
+
+    variant = mi.variant()
+    if aovs:
+        loaded_integrator = load_integrator({"type": "aov", "aovs": aovs, "integrator": loaded_integrator})
+    width, height = (int(v) for v in loaded.sensors()[0].film().crop_size())
+
+    # ---------------------------------------------------- the plan
+    if target_error is None:
+        total = spp if spp is not None else int(loaded.sensors()[0].sampler().sample_count())
+        total = min(total, max_spp) if max_spp is not None else total
+    else:
+        total = max_spp or spp or DEFAULT_MAX_SPP
+    plan = PassPlan(seed=int(seed), pass_spp=pass_spp or pass_spp_for(total, width * height,
+                                                                      pass_samples=PASS_SAMPLES), max_spp=total)
+    rule = StoppingRule(target_error=target_error, max_time=max_time)
+
+    # ---------------------------------------------------- the task
+    if executor.distributed:
+        if isinstance(scene, (str, os.PathLike)):
+            source = scene_files(scene, parameters)
+        elif isinstance(scene, dict):
+            source = scene
+        else:
+            raise UserError("a distributed render needs the scene as an XML file or a load_dict dictionary")
+        if integrator is not None and not isinstance(integrator, (str, dict)):
+            raise UserError("a distributed render needs the integrator as a plugin name or a dictionary")
+        task = PassRenderer(source, tuple(sorted((str(k), str(v)) for k, v in parameters.items())),
+                            integrator, aovs, variant)
+    else:
+        def task(p: Pass) -> np.ndarray:
+            return np.array(mi.render(loaded, integrator=loaded_integrator, spp=p.spp, seed=p.seed),
+                            dtype=np.float32)
+
+    # ---------------------------------------------------- the passes, merged in pass order
+    sums = PassSums()
+    bar = _ProgressBar(progress, label, plan.count) if progress is not None and plan.count > 1 else None
     start = time.perf_counter()
-    if len(plan) == 1:  # exactly mi.render's pixels
-        array = np.array(mi.render(scene, integrator=integrator, spp=spp, seed=seed), dtype=np.float32)
-    else:  # spp-weighted mean of the passes, summed in pass order
-        total = None
-        for k, count in enumerate(plan):
-            image = np.array(mi.render(scene, integrator=integrator, spp=count, seed=pass_seed(seed, k)),
-                             dtype=np.float64)
-            total = image * count if total is None else total + image * count
+    stopped = "spp" if target_error is None else "max_spp"
+    results = executor.map(task, plan.passes())
+    try:
+        for p, image in zip(plan.passes(), results):
+            sums.add(image, p.spp)
+            seconds = time.perf_counter() - start
+            reason = rule.reason(sums, seconds)
             if bar:
-                bar.update(k + 1, time.perf_counter() - start)
-        array = (total / spp).astype(np.float32)
+                note = ""
+                if sums.passes > 1:
+                    note = f", E {sums.error():.3g}" + (f" (target {target_error:g})" if target_error else "")
+                bar.update(sums.passes, seconds, total=plan.count if reason is None else sums.passes, note=note)
+            if reason:
+                stopped = reason
+                break
+    finally:
+        results.close()
     if bar:
         bar.close()
-    metadata = {
-        "variant": mi.variant(),
-        "spp": int(spp),
-        "seed": int(seed),
-        "passes": len(plan),
-        "seconds": round(time.perf_counter() - start, 3),
-        "resolution": [width, height],
-        "channels": channel_names(integrator, array.shape[2]),
-        "versions": pbrmodels.versions(),
-    }
-    return array, metadata
+    if stopped == "spp" and max_spp is not None and total == max_spp:
+        stopped = "max_spp"  # a fixed spp cut short by max_spp
+    image = sums.mean.astype(np.float32)
+    stderr = sums.stderr
+    error = sums.error()
+    metadata = _metadata(loaded, loaded_integrator, image, spp=sums.spp, seed=int(seed), passes=sums.passes,
+                         seconds=time.perf_counter() - start)
+    metadata.update({
+        "pass_spp": plan.pass_spp,
+        "error": None if math.isnan(error) else round(error, 6),
+        "error_statistic": ERROR_STATISTIC,
+        "target_error": target_error,
+        "target_reached": None if target_error is None else bool(error <= target_error),
+        "max_spp": total,
+        "max_time": max_time,
+        "stopped": stopped,
+        "executor": "in-process" if not executor.distributed else f"dask, {executor.slots} worker threads",
+    })
+    return Converged(image, None if stderr is None else stderr.astype(np.float32), metadata)
 
 
 class _ProgressBar:
@@ -221,14 +414,17 @@ class _ProgressBar:
     #: renders that finish their passes sooner show no bar
     quiet_seconds = 3.0
 
-    def update(self, done: int, seconds: float) -> None:
+    def update(self, done: int, seconds: float, *, total: int | None = None, note: str = "") -> None:
+        """``done`` passes of ``total`` (default: as planned; a render that
+        stops early ends its bar at ``done``), ``note`` appended to the line."""
+        self.total = total or self.total
         if seconds < self.quiet_seconds and not self.shown:
             return  # a short render: no bar at all
         self.shown = True
         left = seconds / done * (self.total - done)
         filled = round(self.width * done / self.total)
         line = (f"{self.label + ': ' if self.label else ''}[{'#' * filled}{'.' * (self.width - filled)}] "
-                f"pass {done}/{self.total}, {seconds:.0f} s, ~{left:.0f} s left")
+                f"pass {done}/{self.total}, {seconds:.0f} s, ~{left:.0f} s left{note}")
         if self.tty:
             self.stream.write("\r" + line)
         elif done * 10 // self.total > self.last_tenth:
