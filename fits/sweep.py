@@ -32,6 +32,7 @@ import json
 import time
 from pathlib import Path
 
+from pbrmodels.datafiles import data_path
 from pbrmodels.errors import UserError
 from pbrmodels.fits.fitting import FitWarning, check_model, fit_references
 from pbrmodels.fits.models import MODEL_NAMES
@@ -44,9 +45,30 @@ CSV_COLUMNS = ("type", "material", "distribution", "alpha", "model", "loss_funct
                "reference")
 
 
+def config_names() -> list[str]:
+    """The shipped sweep configurations (``data/sweeps/<name>.json``), by name."""
+    return sorted(p.stem for p in data_path("sweeps").glob("*.json"))
+
+
+def config_path(config) -> Path:
+    """The file of a sweep configuration given as a path or as the name of a shipped one.
+
+    An existing file wins; otherwise a bare name (no folder, no ``.json``)
+    is looked up in the shipped configurations (``default``, ``quick`` ...).
+    """
+    path = Path(config)
+    if path.is_file() or path.suffix or len(path.parts) != 1:
+        return path
+    shipped = data_path("sweeps") / f"{path.name}.json"
+    if shipped.is_file():
+        return shipped
+    raise UserError(f"no sweep config file or shipped configuration {str(config)!r}; shipped: "
+                    + (", ".join(config_names()) or "none"))
+
+
 def load_config(path) -> dict:
-    """Read and check a sweep configuration (:class:`UserError` if bad)."""
-    path = Path(path)
+    """Read and check a sweep configuration, a path or a shipped name (:class:`UserError` if bad)."""
+    path = config_path(path)
     try:
         config = json.loads(path.read_text())
     except OSError as error:

@@ -41,14 +41,14 @@ import functools
 import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from pbrmodels.datafiles import data_path
 from pbrmodels.errors import UserError
 
-#: where the presets live (the repository's data/media)
-MEDIA_DIR = Path(__file__).resolve().parent.parent / "data" / "media"
+#: where the presets live (``data/media``, installed as package data: :mod:`pbrmodels.datafiles`)
+MEDIA_DIR = data_path("media")
 
 
 class MediumError(UserError, ValueError):

@@ -39,7 +39,8 @@ from pbrmodels.compare import ImageDifference, compare_images, false_colour
 from pbrmodels.errors import UserError
 from pbrmodels.exr import write_exr
 from pbrmodels.imaging import write_png
-from pbrmodels.scene_library import DATA_SCENES, QUALITIES, Comparison, Manifest, Render, discover, resolve
+from pbrmodels.scene_library import (DATA_SCENES, QUALITIES, Comparison, Manifest, Render, discover, resolve,
+                                     scene_dirs)
 
 #: Material preview settings per quality (keyword arguments of render_previews).
 PREVIEW_SETTINGS = {
@@ -149,8 +150,14 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
         raise UserError(f"quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
     out_dir = ensure_writable(out_dir, directory=True)
     start = time.perf_counter()
-    manifests = discover() if manifests is None else manifests
+    if manifests is None:
+        manifests = discover()
+        if not manifests:
+            raise UserError("the scene library is empty (no manifest in "
+                            + ", ".join(map(str, scene_dirs())) + "): is pbrmodels installed with its data?")
     selected = select_manifests(manifests, scenes)
+    if not (selected or previews or fits):
+        raise UserError("nothing to report: no scenes, --no-previews and --no-fits")
     _say(progress, f"checking {len(selected)} scene manifests")
     check_manifests(selected, manifests, quality)
     report = Report(out_dir=out_dir, quality=quality)
@@ -188,6 +195,8 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
     else:
         report.fit_note = "left out (--no-fits)"
 
+    if not (report.renders or report.previews or report.fits):
+        raise UserError("nothing to report: no scene was rendered, no material preview, no fit")
     report.seconds = time.perf_counter() - start
     write_text(out_dir / "report.json", json.dumps(report_json(report), indent=2))
     index = write_text(out_dir / "index.html", page(report))
@@ -257,7 +266,9 @@ def halftone_section(previews: dict, out_dir: Path) -> dict:
 
 # ---------------------------------------------------------------- fits (hook)
 
-#: The committed default sweep (``pbrmodels fit-sweep --config data/sweeps/default.json --out data/fits``).
+#: The committed default sweep (``pbrmodels fit-sweep --config default --out data/fits``): in a source
+#: checkout only; the wheel does not ship ``data/fits`` (:mod:`pbrmodels.datafiles`), and the page then
+#: leaves its figures out.
 DATA_FITS = DATA_SCENES.parent / "fits"
 
 

@@ -3,8 +3,9 @@
 Every ``<name>.json`` in a scene folder describes one entry of the report
 (``pbrmodels report``) and of ``pbrmodels render <name>``: which XML scene
 to load, which integrators to render it with, which renders to compare, at
-how many samples per pixel. Scene folders are ``data/scenes`` of the source
-tree, after any folders listed in the ``PBRMODELS_SCENE_PATH`` environment
+how many samples per pixel. Scene folders are the built-in ``data/scenes``
+(package data of an installed pbrmodels, :mod:`pbrmodels.datafiles`),
+after any folders listed in the ``PBRMODELS_SCENE_PATH`` environment
 variable (``os.pathsep``-separated; the first folder holding a name wins).
 A new scene is added by adding its XML file and a manifest; nothing else
 needs to change. A manifest may also describe new renders of another
@@ -77,10 +78,11 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pbrmodels.datafiles import data_path
 from pbrmodels.errors import UserError
 
-#: The scene folder of the source tree.
-DATA_SCENES = Path(__file__).resolve().parent.parent / "data" / "scenes"
+#: The built-in scene folder (``data/scenes``, installed as package data: :mod:`pbrmodels.datafiles`).
+DATA_SCENES = data_path("scenes")
 
 #: Report qualities, the keys of ``spp`` and ``parameters``.
 QUALITIES = ("preview", "final")
