@@ -13,7 +13,8 @@ import pytest
 from pbrmodels import cli
 from pbrmodels.errors import UserError
 from pbrmodels.exr import read_exr
-from pbrmodels.report import build_report, default_fit_rows
+from pbrmodels.report import build_report
+from pbrmodels import scene_library
 from pbrmodels.scene_library import DATA_SCENES, discover
 from pbrmodels.scenes import PREVIEW_MATERIALS
 
@@ -132,12 +133,30 @@ def test04_compared_sizes_must_match(tmp_path):
         build_report(tmp_path / "out", manifests=manifests, previews=False, fits=False, progress=None)
 
 
-def test05_fit_table_hook(monkeypatch):
-    from pbrmodels import fits
+def test04_nothing_to_report_is_an_error(tmp_path, monkeypatch):
+    with pytest.raises(UserError, match="nothing to report"):
+        build_report(tmp_path / "out", manifests={}, previews=False, fits=False, progress=None)
+    assert not (tmp_path / "out" / "index.html").exists()
+    # an installation without its scene library (the bug of a wheel without package data)
+    monkeypatch.setattr(scene_library, "DATA_SCENES", tmp_path / "empty")
+    monkeypatch.delenv("PBRMODELS_SCENE_PATH", raising=False)
+    with pytest.raises(UserError, match="the scene library is empty"):
+        build_report(tmp_path / "out2", progress=None)
+    assert not (tmp_path / "out2" / "index.html").exists()
 
-    assert callable(fits.default_fits)
-    monkeypatch.setattr(fits, "default_fits", lambda quality: [{"model": "blinnphong", "n": 42.0}], raising=False)
-    assert default_fit_rows("preview") == ([{"model": "blinnphong", "n": 42.0}], "")
+
+def test05_fit_table_shows_real_fits():
+    """A Lambert fit to Mitsuba's ``diffuse`` recovers its albedo; the page's table shows those values."""
+    from pbrmodels.fits.defaults import default_fits
+    from pbrmodels.report import Report, page
+
+    rows = default_fits(references=[{"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.2, 0.4, 0.6]}}],
+                        models=("lambert",))
+    assert [r["model"] for r in rows] == ["lambert"] and rows[0]["converged"]
+    assert rows[0]["kd"] == pytest.approx([0.2, 0.4, 0.6], abs=1e-3)
+    html = page(Report(out_dir=Path("."), quality="preview", fits=rows))
+    table = html[html.index("<h2 id='fits'>"):]
+    assert "<td>lambert</td>" in table and "<code>[0.2, 0.4, 0.6]</code>" in table
 
 
 def test06_cli_errors(tmp_path, capsys):
