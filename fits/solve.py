@@ -89,7 +89,7 @@ class Solution:
 def relative_errors(f, rho, cos_o, weight):
     """Per-channel errors of the reflected radiance f cos θo over the whole
     sample set: rms = √(Σ w Δ² / Σ w (ρ cos θo)²) and
-    max = max |Δ| / max ρ cos θo, with Δ = (f − ρ) cos θo."""
+    max = max abs(Δ) / max ρ cos θo, with Δ = (f − ρ) cos θo."""
     delta = (f - rho) * cos_o[:, None]
     ref = rho * cos_o[:, None]
     w = weight[:, None]

@@ -851,7 +851,7 @@ def eye_mse(tone, halftone, *, sigma: float | None = None) -> float:
 def radial_power_spectrum(image) -> tuple[np.ndarray, np.ndarray]:
     """Radially averaged power spectrum (RAPSD, Ulichney 1987) of an image.
 
-    The periodogram |DFT(image - mean)|² / (H·W) is averaged over annuli of
+    The periodogram abs(DFT(image - mean))² / (H·W) is averaged over annuli of
     width 1/N cycles per pixel (N = min(H, W)) centred on k/N, k = 1 … N/2.
     White noise of variance v has a flat spectrum at v; a blue-noise pattern
     has little power at low frequencies. Divide by the variance g(1 - g) of

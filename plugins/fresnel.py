@@ -2,14 +2,14 @@
 
 Built from the plugin's properties by :meth:`FresnelTerm.from_props`:
 
-============  ==========================================  ==========================
-properties    meaning                                     evaluated with
-============  ==========================================  ==========================
-``eta``       dielectric, η_t/η_i (float or IOR name)     ``mi.fresnel``
-``eta``+``k`` conductor, complex index (float/RGB/texture)  ``mi.fresnel_conductor``
-``material``  conductor preset of Mitsuba's IOR tables    ``mi.fresnel_conductor``
-``F0``        Schlick: F0 + (1 − F0)(1 − cos θ)^5        (closed form)
-============  ==========================================  ==========================
+=============  ============================================  ========================
+properties     meaning                                       evaluated with
+=============  ============================================  ========================
+``eta``        dielectric, η_t/η_i (float or IOR name)       ``mi.fresnel``
+``eta``+``k``  conductor, complex index (float/RGB/texture)  ``mi.fresnel_conductor``
+``material``   conductor preset of Mitsuba's IOR tables      ``mi.fresnel_conductor``
+``F0``         Schlick: F0 + (1 − F0)(1 − cos θ)^5           (closed form)
+=============  ============================================  ========================
 """
 
 from __future__ import annotations

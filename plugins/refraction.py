@@ -8,13 +8,13 @@ variants; in the local frame (N = +z) it equals Mitsuba's ``mi.refract``.
 
 The seeds' models and their Mitsuba counterparts:
 
-=====================  ==============================  ==========================================
-seeds                  plugin                          what it does
-=====================  ==============================  ==========================================
-refraction (Snell)     ``dielectric`` (Mitsuba)        T from Snell's law, exact Fresnel split
-thin surface           ``thindielectric`` (Mitsuba)    two parallel interfaces, shift discarded
-I = (1−kt)I_r + kt I_t ``kt_transparent`` (ours)       opaque lobe · (1 − kt) + straight-through kt
-=====================  ==============================  ==========================================
+======================  ============================  ============================================
+seeds                   plugin                        what it does
+======================  ============================  ============================================
+refraction (Snell)      ``dielectric`` (Mitsuba)      T from Snell's law, exact Fresnel split
+thin surface            ``thindielectric`` (Mitsuba)  two parallel interfaces, shift discarded
+I = (1−kt)I_r + kt I_t  ``kt_transparent`` (ours)     opaque lobe · (1 − kt) + straight-through kt
+======================  ============================  ============================================
 
 The seeds' *thin surface* — light refracted into a thin sheet and straight
 back out, so that the two refractions cancel and the small lateral shift

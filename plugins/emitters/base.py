@@ -1,7 +1,7 @@
 """The machinery the seeds' point-like lights share: a delta-position emitter
 at one point whose radiant intensity toward a lit point x is
 
-    I · falloff(ω) · f(|x − p|),   f(d) = 1 / (a0 + a1 d + a2 d²)
+    I · falloff(ω) · f(‖x − p‖),   f(d) = 1 / (a0 + a1 d + a2 d²)
 
 times 0 outside Warn's flaps (``self.m_flaps``, a dict of world-space
 bounds; empty for the plain point light). A subclass with a directional

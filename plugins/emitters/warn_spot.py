@@ -17,7 +17,7 @@ class WarnSpot(AttenuatedLight):
     r"""Warn's (1983) spotlight with OpenGL's attenuation (plugin ``warn_spot``).
 
     The light at p shining along the axis ŝ gives a point x at distance
-    d = |x − p| the intensity
+    d = ‖x − p‖ the intensity
 
     .. math::
 
