@@ -67,6 +67,8 @@ def _integer(value, option: str) -> int:
 def integer(value, option: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
     """``value`` as an int in [minimum, maximum] (either bound optional)."""
     number = _integer(value, option)
+    if minimum == 1 and number < 1:
+        raise UserError(f"{option} must be a positive integer, got {number}")
     if (minimum is not None and number < minimum) or (maximum is not None and number > maximum):
         lo = "-∞" if minimum is None else str(minimum)
         hi = "∞" if maximum is None else _big(maximum)
@@ -186,8 +188,8 @@ def check_render(width: int, height: int, spp: int, channels: int = 5, *, passes
     sides and spp in range, the image in memory, and (when the render is a
     single ``mi.render`` call, ``passes`` false) the ``pixels × spp``
     wavefront within Dr.Jit's 2^32 entries."""
-    integer(width, "the image width", minimum=1, maximum=MAX_SIDE)
-    integer(height, "the image height", minimum=1, maximum=MAX_SIDE)
+    integer(width, "the film width (the scene's resolution)", minimum=1, maximum=MAX_SIDE)
+    integer(height, "the film height (the scene's resolution)", minimum=1, maximum=MAX_SIDE)
     spp_checked = positive_int(spp, "spp", maximum=MAX_SPP)
     check_image_memory(width, height, channels, what="the render")
     if not passes and int(width) * int(height) * spp_checked > MAX_WAVEFRONT:

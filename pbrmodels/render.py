@@ -46,6 +46,7 @@ import numpy as np
 from pbrmodels.convergence import (DEFAULT_MAX_SPP, ERROR_STATISTIC, Pass, PassPlan, PassSums, StoppingRule,
                                    check_max_spp, pass_seed, pass_spp_for)
 from pbrmodels.errors import UserError
+from pbrmodels.limits import check_render
 
 #: Samples (pixels × spp) per rendering pass; larger renders are split and show progress.
 PASS_SAMPLES = 1 << 22
@@ -159,6 +160,8 @@ def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None =
     check_max_spp(spp, "spp")
     scene, integrator = _prepare(scene, variant, integrator, parameters)
     spp = spp if spp is not None else int(scene.sensors()[0].sampler().sample_count())
+    check_render(*scene.sensors()[0].film().crop_size(), spp, channels=5 + len(integrator.aov_names()),
+                 passes=False)  # sizes known only now (an XML film after -D resx=...)
     start = time.perf_counter()
     array = np.array(mi.render(scene, integrator=integrator, spp=spp, seed=seed), dtype=np.float32)
     return array, _metadata(scene, integrator, array, spp=spp, seed=seed, passes=1,
@@ -338,6 +341,7 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     plan = PassPlan(seed=int(seed), pass_spp=pass_spp or pass_spp_for(total, width * height,
                                                                       pass_samples=PASS_SAMPLES), max_spp=total)
     rule = StoppingRule(target_error=target_error, max_time=max_time)
+    check_render(width, height, total, channels=5 + len(loaded_integrator.aov_names()))
 
     # ---------------------------------------------------- the task
     if executor.distributed:

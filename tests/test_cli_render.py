@@ -35,7 +35,8 @@ def test02_scene_file(tmp_path, capsys):
                         "--out", out)
     assert code == 0 and "16×12, 4 spp" in text
     image, layers, meta = read_exr(out)
-    assert image.shape == (12, 16, 3) and layers == {}
+    assert image.shape == (12, 16, 3) and set(layers) == {"stderr"}  # the per-pixel standard error
+    assert layers["stderr"].shape == (12, 16, 3) and meta["passes"] == 4 and meta["error"] > 0
     assert meta["integrator"] == "ao" and meta["spp"] == 4 and meta["seed"] == 0
     assert meta["variant"] == "llvm_ad_rgb" and "mitsuba" in meta["versions"] and meta["scene"].endswith(".xml")
     assert np.allclose(image[..., 0], image[..., 1]) and 0 <= image.min() and image.max() <= 1
@@ -49,7 +50,7 @@ def test03_builtin_scene_label_and_aovs(tmp_path, capsys):
     assert code == 0
     image, layers, meta = read_exr(out)
     assert meta["render"] == "gi" and meta["integrator"] == find_manifest("cornell_box").render("gi").integrator
-    assert set(layers) == {"albedo", "normal", "depth"}
+    assert set(layers) == {"albedo", "normal", "depth", "stderr"}
     assert layers["albedo"].shape == (16, 16, 3) and layers["depth"].shape == (16, 16, 1)
     normal, albedo, depth = layers["normal"], layers["albedo"], layers["depth"][..., 0]
     assert np.allclose(normal[8, 1], [1, 0, 0], atol=1e-3)   # red wall, facing +x
@@ -128,7 +129,7 @@ def test08_interrupted_render_leaves_nothing(tmp_path, capsys, monkeypatch):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("pbrmodels.render.render_scene", interrupted)
+    monkeypatch.setattr("pbrmodels.render.render_converged", interrupted)
     code, _, err = run(capsys, "cornell_box", "--out", tmp_path / "x.exr")
     assert code == 130 and "interrupted" in err
     assert [p for p in tmp_path.rglob("*") if p.is_file()] == []

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 
 from pbrmodels import halftone as ht
+from pbrmodels import limits
 from pbrmodels.atomic import ensure_writable
 from pbrmodels.errors import UserError
 
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     if args.method not in ht.METHODS:
         raise UserError(f"unknown method {args.method!r}; choose one of: {', '.join(ht.METHODS)}")
     levels = _number(args.levels, "levels", int, 2)
-    seed = _number(args.seed, "seed", int, 0)
+    seed = limits.seed(args.seed)
     size = None if args.size is None else _number(args.size, "size", int, 2)
     ppd = (ht.DEFAULT_PIXELS_PER_DEGREE if args.pixels_per_degree is None
            else _number(args.pixels_per_degree, "pixels-per-degree", float, 1e-9))

@@ -24,6 +24,8 @@ PREVIEW_DEFAULTS = {"out": "out", "spp": 128, "resolution": (320, 240)}
 
 
 def add_arguments(parser):
+    from pbrmodels.commands._options import add_convergence_options, add_distribution_options
+
     parser.add_argument("scene", nargs="?", metavar="SCENE",
                         help="a Mitsuba XML file or a built-in scene name (cornell_box, multiple_lights, "
                              "whiteout, ...); omit it for the material previews")
@@ -46,9 +48,15 @@ def add_arguments(parser):
                              "(default: preview)")
     parser.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE",
                         help="set an XML scene parameter (<default name=...>), e.g. -D max_depth=3")
+    add_convergence_options(parser)
+    add_distribution_options(parser)
 
 
 def run(args) -> int:
+    from pbrmodels.commands._options import check_convergence_options, check_distribution_options
+
+    check_convergence_options(args)
+    check_distribution_options(args)
     from pbrmodels.errors import UserError
 
     if args.spp is not None and args.spp <= 0:
@@ -59,7 +67,10 @@ def run(args) -> int:
         _check_variant(args.variant)
     if args.scene is None:
         return _run_previews(args)
-    return _run_scene(args)
+    from pbrmodels.commands._options import executor
+
+    with executor(args) as ex:  # first, so that an unreachable scheduler fails within seconds
+        return _run_scene(args, ex)
 
 
 def _check_variant(name: str) -> None:
@@ -75,10 +86,10 @@ def _run_previews(args) -> int:
     from pbrmodels.errors import UserError
     from pbrmodels.preview import render_previews
 
-    for option in ("integrator", "aovs", "defines"):
-        if getattr(args, option):
-            raise UserError(f"--{option if option != 'defines' else 'D'} needs a SCENE "
-                            "(without one, render draws the material previews)")
+    for option in ("integrator", "aovs", "defines", "target_error", "max_spp", "max_time", "workers", "scheduler"):
+        if getattr(args, option) not in (None, False, []):
+            flag = "-D" if option == "defines" else "--" + option.replace("_", "-")
+            raise UserError(f"{flag} needs a SCENE (without one, render draws the material previews)")
     out = args.out or PREVIEW_DEFAULTS["out"]
     render_previews(out, spp=args.spp or PREVIEW_DEFAULTS["spp"],
                     resolution=tuple(args.resolution or PREVIEW_DEFAULTS["resolution"]),
@@ -145,13 +156,13 @@ def resolve_scene(args) -> dict:
             "variant": args.variant or manifest.variant}
 
 
-def _run_scene(args) -> int:
+def _run_scene(args, ex) -> int:
     import pbrmodels
     from pbrmodels.atomic import ensure_writable
     from pbrmodels.errors import UserError
     from pbrmodels.exr import write_exr
     from pbrmodels.imaging import write_png
-    from pbrmodels.render import load_integrator, load_scene, render_scene, split_layers
+    from pbrmodels.render import load_integrator, load_scene, render_converged, split_layers
 
     job = resolve_scene(args)
     out = Path(args.out) if args.out else Path("out") / f"{job['name']}_{job['label']}.exr"
@@ -168,15 +179,31 @@ def _run_scene(args) -> int:
     inner = load_integrator(job["integrator"]) if job["integrator"] is not None else scene.integrator()
     integrator = load_integrator({"type": "aov", "aovs": AOVS, "integrator": inner}) if args.aovs else inner
 
-    image, meta = render_scene(scene, spp=job["spp"], seed=args.seed, integrator=integrator,
-                               progress=sys.stderr, label=f"{job['name']} [{job['label']}]")
-    rgb, layers = split_layers(image, meta["channels"])
+    del integrator  # checked above; the passes build their own (on workers too)
+    result = render_converged(job["scene"], parameters=job["parameters"],
+                              spp=None if args.target_error is not None else job["spp"], seed=args.seed,
+                              integrator=job["integrator"], aovs=AOVS if args.aovs else None,
+                              target_error=args.target_error, max_spp=args.max_spp, max_time=args.max_time,
+                              executor=ex, progress=sys.stderr, label=f"{job['name']} [{job['label']}]")
+    meta = result.metadata
+    rgb, layers = split_layers(result.image, meta["channels"])
+    layers.update(result.layers)  # the per-pixel standard error, layer "stderr"
     metadata = {"scene": str(job["scene"]), "scene_name": job["name"], "render": job["label"],
                 "integrator": job["integrator"] if job["integrator"] is not None else str(inner),
-                "parameters": job["parameters"], "aovs": sorted(layers), **meta}
+                "parameters": job["parameters"], "aovs": sorted(set(layers) - {"stderr"}), **meta}
     write_exr(out, rgb, metadata, layers=layers or None)
     write_png(png, rgb)
     w, h = meta["resolution"]
     print(f"wrote {out} and {png}: {w}×{h}, {meta['spp']} spp, {meta['variant']}, seed {meta['seed']}, "
-          f"{meta['seconds']:.1f} s" + (f", layers {', '.join(sorted(layers))}" if layers else ""))
+          f"{meta['seconds']:.1f} s, {_error_text(meta)}" + (f", layers {', '.join(sorted(layers))}" if layers else ""))
     return 0
+
+
+def _error_text(meta: dict) -> str:
+    """The achieved error (and whether the target was reached) for the summary line."""
+    error = meta.get("error")
+    text = "error not estimated (1 pass)" if error is None else f"error {error:.3g}"
+    if meta.get("target_error") is not None:
+        text += f" (target {meta['target_error']:g} {'reached' if meta['target_reached'] else 'NOT reached'}, " \
+                f"stopped by {meta['stopped']})"
+    return text

@@ -20,8 +20,10 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    from pbrmodels import limits
     from pbrmodels.report import build_report
 
+    args.seed = limits.seed(args.seed)
     index = build_report(args.out, quality=args.quality, scenes=args.scene, seed=args.seed,
                          previews=args.previews, fits=args.fits)
     print(f"wrote {index}")
