@@ -72,6 +72,12 @@ class Phong(EmpiricalBSDF):
             self.m_W = DielectricFresnel.from_props(props, self.name)
         self.parameters_changed([])
 
+    @property
+    def reciprocal(self) -> bool:
+        """False for Phong's 1975 W(i), which weights by the light's angle only
+        (``pbrmodels validate`` then skips its reciprocity check)."""
+        return not self.fresnel_weighted
+
     def parameters_changed(self, keys):
         # The normalization is a closed form in n, evaluated where it is used
         # so that differentiable renders see its dependence on n.

@@ -1,0 +1,157 @@
+"""Pearson's χ² test of ``sample`` against ``pdf``, with Mitsuba's own harness.
+
+:class:`mitsuba.chi2.ChiSquareTest` bins a million sampled directions into
+a (φ, cos θ) histogram and integrates ``pdf`` over the same cells; the
+hypothesis "sample draws from pdf" is rejected at significance 0.01. The
+settings are those of Mitsuba's BSDF tests (``src/bsdfs/tests``): 10⁶
+samples on a 101-row grid with 4×4 trapezoid points per cell, and 2·10⁶
+samples, 201 rows, 8×8 points for sharp lobes.
+
+The domain's pole is turned to +y (:class:`EquatorialDomain`): the
+incident directions lie in the xz plane, so every lobe sits on the
+equator, where the cells are evenly shaped. On Mitsuba's default domain a
+sharp lobe at normal incidence falls inside the single row of cells at the
+pole, where the trapezoid rule overestimates the pdf of an exponential
+falling six e-folds across one cell by about 5 % and the test rejects a
+correct sampler.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mitsuba as mi
+import numpy as np
+
+from pbrmodels.validation import evaluate
+from pbrmodels.validation.result import CheckResult, judged, skipped
+
+#: incident polar angles (degrees) of the χ² tests
+ANGLES = (0.0, 45.0, 80.0)
+
+#: ChiSquareTest settings: Mitsuba's defaults, its sharp-lobe settings, and the reduced ``quick`` ones
+SETTINGS = {
+    "default": {"res": 101, "ires": 4, "sample_count": 1_000_000},
+    "sharp": {"res": 201, "ires": 8, "sample_count": 2_000_000},
+    "quick": {"res": 61, "ires": 4, "sample_count": 250_000},
+    "quick-sharp": {"res": 101, "ires": 8, "sample_count": 500_000},
+}
+# Every ``res`` is 1 (mod 4): the harness gives the φ axis res // 2 columns, an even number, so
+# the horizon (φ = 0, ±π on the equatorial domain) falls on cell edges and no cell straddles
+# the jump of a reflection-only pdf there (the trapezoid rule would smear it).
+
+#: significance level of each test (Mitsuba's tests use 0.01)
+SIGNIFICANCE = 0.01
+
+#: a lobe whose pdf peaks above this (sr⁻¹) gets the sharp-lobe settings
+SHARP_PDF = 20.0
+
+CLAIM = f"sample() draws directions with the density pdf() reports: χ² p-value >= {SIGNIFICANCE:g}"
+
+
+def _equatorial_domain():
+    from mitsuba.chi2 import SphericalDomain
+
+    class EquatorialDomain(SphericalDomain):
+        """Mitsuba's ``SphericalDomain`` with its pole turned from +z to +y."""
+
+        def map_forward(self, p):
+            w = SphericalDomain.map_forward(self, p)
+            return mi.Vector3f(w.x, w.z, -w.y)
+
+        def map_backward(self, w):
+            return SphericalDomain.map_backward(self, mi.Vector3f(w.x, -w.z, w.y))
+
+    return EquatorialDomain()
+
+
+def peak_pdf(bsdf, wi: np.ndarray, ctx=None, grid: tuple[int, int] = (256, 512)) -> float:
+    """The largest ``pdf`` over a (θ, φ) grid of the sphere plus the mirror direction."""
+    ctx = ctx or evaluate.validation_context(bsdf)
+    theta = (np.arange(grid[0]) + 0.5) / grid[0] * math.pi
+    phi = (np.arange(grid[1]) + 0.5) / grid[1] * 2 * math.pi
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    wo = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
+    wo = np.concatenate([wo, [[-wi[0], -wi[1], wi[2]]]]).astype(np.float32)
+    _, pdf = evaluate.eval_pdf(bsdf, np.broadcast_to(wi, wo.shape), wo, ctx, method="separate")
+    return float(np.nanmax(pdf)) if np.isfinite(pdf).any() else math.inf
+
+
+def chi2_test(bsdf_dict: dict, theta_deg: float, *, quick: bool = False, sharp: bool | None = None,
+              seed: int = 0):
+    """Build and run Mitsuba's ``ChiSquareTest`` at one incident angle.
+
+    Parameters
+    ----------
+    bsdf_dict : dict
+        A ``mi.load_dict`` dictionary (a JIT variant must be active).
+    theta_deg : float
+        Incident polar angle; ``wi`` lies in the xz plane.
+    quick : bool
+        The reduced settings (fewer samples, coarser grid).
+    sharp : bool, optional
+        Force (or refuse) the sharp-lobe settings; by default a lobe whose
+        pdf peaks above :data:`SHARP_PDF` gets them.
+    seed : int
+        Seed of the harness's sample generator.
+
+    Returns
+    -------
+    test : mitsuba.chi2.ChiSquareTest
+        After ``run``: ``p_value``, ``histogram``, ``pdf``, ``messages``.
+    passed : bool
+    settings : dict
+        The ``res``, ``ires`` and ``sample_count`` used.
+    """
+    from mitsuba.chi2 import BSDFAdapter, ChiSquareTest
+
+    bsdf = evaluate.load_bsdf(bsdf_dict)
+    ctx = evaluate.validation_context(bsdf)
+    wi = evaluate.incident(theta_deg)
+    if sharp is None:
+        sharp = peak_pdf(bsdf, wi, ctx) > SHARP_PDF
+    key = ("quick-" if quick else "") + ("sharp" if sharp else "default")
+    settings = dict(SETTINGS["quick" if key == "quick-default" else key])
+    sample_func, pdf_func = BSDFAdapter(bsdf_dict["type"], dict(bsdf_dict), wi=wi.tolist(), ctx=ctx)
+    test = ChiSquareTest(domain=_equatorial_domain(), sample_func=sample_func, pdf_func=pdf_func,
+                         sample_dim=3, seed=seed, **settings)
+    passed = bool(test.run(SIGNIFICANCE, quiet=True))
+    return test, passed, settings
+
+
+def _as_float(x) -> float:
+    if x is None:
+        return math.nan
+    try:
+        return float(x)
+    except TypeError:  # a one-element Dr.Jit array
+        return float(x[0])
+
+
+def check_chi2(bsdf_dict: dict, theta_deg: float, *, quick: bool = False, sharp: bool | None = None,
+               seed: int = 0) -> CheckResult:
+    """χ² goodness of fit of ``sample`` against ``pdf`` at incident angle ``theta_deg``.
+
+    The statistic is the p-value; it passes when p ≥ :data:`SIGNIFICANCE`
+    and Mitsuba's harness found no other fault (samples in cells of zero
+    density, a pdf integrating above 1.1). ``data`` holds the observed
+    histogram and the expected counts, ``(rows, columns)`` in the harness's
+    (φ, cos θ) parametrisation with the pole at +y. See :func:`chi2_test`
+    for the parameters.
+    """
+    name = f"chi2[θi={theta_deg:g}°]"
+    if not evaluate.is_jit():
+        return skipped(name, CLAIM, "Mitsuba's χ² harness needs a JIT variant (llvm_* or cuda_*)")
+    test, passed, settings = chi2_test(bsdf_dict, theta_deg, quick=quick, sharp=sharp, seed=seed)
+    shape = (int(test.res.y), int(test.res.x))
+    histogram = np.asarray(test.histogram, np.float64).reshape(shape)
+    expected = np.asarray(test.pdf, np.float64).reshape(shape)
+    p = _as_float(test.p_value)
+    problems = [line.split(". Target density")[0] for line in test.messages.splitlines()
+                if line.startswith(("Failure", "Encountered", "Sample weights", "***"))]
+    message = (f"p = {p:.3g}; " if math.isfinite(p) else "") + (
+        problems[0] if problems else f"{settings['sample_count']:,} samples, {shape[0]}×{shape[1]} cells")
+    data = {"theta_deg": theta_deg, "histogram": histogram.astype(np.float32),
+            "expected": expected.astype(np.float32), "p_value": p, "settings": settings,
+            "messages": test.messages.strip()}
+    return judged(name, CLAIM, p if math.isfinite(p) else math.nan, SIGNIFICANCE, passed, message, data)
