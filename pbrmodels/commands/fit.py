@@ -45,11 +45,28 @@ def add_arguments(parser):
     parser.add_argument("--variant", default="llvm_ad_rgb", help="RGB variant to sample and render in")
 
 
+def check_has_lobe(bsdf, reference: dict) -> None:
+    """:class:`UserError` for a reference without a diffuse or glossy
+    reflection lobe (``dielectric``, ``conductor``, ``null``, a pure
+    transmitter): its reflection is a Dirac delta, which no empirical lobe
+    can be fitted to by sampling ``eval``."""
+    import mitsuba as mi
+
+    from pbrmodels.errors import UserError
+
+    lobes = int(mi.BSDFFlags.GlossyReflection) | int(mi.BSDFFlags.DiffuseReflection)
+    if not int(bsdf.flags()) & lobes:
+        raise UserError(f"reference {reference.get('type')!r} has no glossy lobe to fit (its reflection, if any, "
+                        "is a perfect mirror): use a rough BSDF such as roughconductor, roughdielectric "
+                        "or roughplastic")
+
+
 def run(args) -> int:
     import warnings
     from pathlib import Path
 
     from pbrmodels.fits.cache import enable_jax_compilation_cache
+    from pbrmodels import limits
     from pbrmodels.atomic import atomic_path, ensure_writable
     from pbrmodels.errors import UserError
     from pbrmodels.fits.fitting import FitWarning, check_model, fit
@@ -59,8 +76,10 @@ def run(args) -> int:
     check_model(args.model)
     reference = parse_reference(args.reference)
     enable_jax_compilation_cache()
-    if args.verify_spp <= 0 or min(args.verify_resolution) <= 0:
-        raise UserError("--verify-spp and --verify-resolution must be positive")
+    args.verify_spp = limits.spp(args.verify_spp, "--verify-spp")
+    args.verify_resolution = limits.resolution(args.verify_resolution, "--verify-resolution")
+    if args.verify:
+        limits.check_render(*args.verify_resolution, args.verify_spp, passes=False)
     if args.fit_fresnel and args.model != "torrance_sparrow":
         raise UserError("--fit-fresnel applies to torrance_sparrow only")
     if not 0.0 < args.max_theta <= 90.0:
@@ -70,7 +89,7 @@ def run(args) -> int:
         ensure_writable(args.plot)
     if args.verify:
         ensure_writable(args.verify, directory=True)
-    load_bsdf(reference, args.variant)  # unknown plugin types, bad values
+    check_has_lobe(load_bsdf(reference, args.variant), reference)  # unknown plugin types, bad values
 
     # -- fit ---------------------------------------------------------------------
     with warnings.catch_warnings(record=True) as caught:

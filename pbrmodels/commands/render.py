@@ -57,12 +57,15 @@ def run(args) -> int:
 
     check_convergence_options(args)
     check_distribution_options(args)
-    from pbrmodels.errors import UserError
+    from pbrmodels import limits
 
-    if args.spp is not None and args.spp <= 0:
-        raise UserError(f"--spp must be a positive integer, got {args.spp}")
-    if args.resolution is not None and min(args.resolution) <= 0:
-        raise UserError(f"--resolution must be positive, got {args.resolution[0]} {args.resolution[1]}")
+    # -- bad input fails here, before any file or folder is made (pbrmodels.limits)
+    if args.spp is not None:
+        args.spp = limits.spp(args.spp)
+    args.seed = limits.seed(args.seed)
+    if args.resolution is not None:
+        args.resolution = limits.resolution(args.resolution)
+        limits.check_image_memory(*args.resolution, channels=5 + 7 * bool(args.aovs))
     if args.variant is not None:
         _check_variant(args.variant)
     if args.scene is None:
@@ -156,6 +159,21 @@ def resolve_scene(args) -> dict:
             "variant": args.variant or manifest.variant}
 
 
+def check_scene_parameters(parameters: dict) -> None:
+    """The XML parameters every built-in scene declares (``resx``, ``resy``,
+    ``spp``), bounded like ``--resolution`` and ``--spp`` (:mod:`pbrmodels.limits`)."""
+    from pbrmodels import limits
+
+    sides = {}
+    for key in ("resx", "resy"):
+        if key in parameters:
+            sides[key] = limits.positive_int(parameters[key], f"-D {key}", maximum=limits.MAX_SIDE)
+    if len(sides) == 2:
+        limits.check_image_memory(sides["resx"], sides["resy"], channels=5)
+    if "spp" in parameters:
+        limits.spp(parameters["spp"], "-D spp")
+
+
 def _run_scene(args, ex) -> int:
     import pbrmodels
     from pbrmodels.atomic import ensure_writable
@@ -165,6 +183,7 @@ def _run_scene(args, ex) -> int:
     from pbrmodels.render import load_integrator, load_scene, render_converged, split_layers
 
     job = resolve_scene(args)
+    check_scene_parameters(job["parameters"])
     out = Path(args.out) if args.out else Path("out") / f"{job['name']}_{job['label']}.exr"
     if out.suffix.lower() != ".exr":
         raise UserError(f"--out must name an .exr file when rendering a scene, got {str(out)!r}")
