@@ -84,6 +84,10 @@ PASS_SAMPLES = 1 << 22
 #: so that every render carries an error estimate.
 DEFAULT_PASSES = 8
 
+#: A target-error render plans passes of max_spp / TARGET_PASSES samples per pixel (or fewer),
+#: fine enough to stop soon after the target is reached.
+TARGET_PASSES = 64
+
 #: Passes before the error estimate may stop a render on its target.
 MIN_PASSES = 4
 

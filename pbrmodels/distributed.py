@@ -38,7 +38,7 @@ from pbrmodels.errors import UserError
 RETRIES = 2
 
 #: Seconds to wait for a scheduler before giving up (the error comes within 10 s).
-CONNECT_TIMEOUT = 8
+CONNECT_TIMEOUT = 5
 
 #: Tasks submitted ahead of the result being waited for, per worker thread.
 AHEAD_PER_THREAD = 2

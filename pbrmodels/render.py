@@ -43,8 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbrmodels.convergence import (DEFAULT_MAX_SPP, ERROR_STATISTIC, Pass, PassPlan, PassSums, StoppingRule,
-                                   check_max_spp, pass_seed, pass_spp_for)
+from pbrmodels.convergence import (DEFAULT_MAX_SPP, DEFAULT_PASSES, ERROR_STATISTIC, TARGET_PASSES, Pass, PassPlan,
+                                   PassSums, StoppingRule, check_max_spp, pass_seed, pass_spp_for)
 from pbrmodels.errors import UserError
 from pbrmodels.limits import check_render
 
@@ -338,10 +338,11 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
         total = min(total, max_spp) if max_spp is not None else total
     else:
         total = max_spp or spp or DEFAULT_MAX_SPP
-    plan = PassPlan(seed=int(seed), pass_spp=pass_spp or pass_spp_for(total, width * height,
-                                                                      pass_samples=PASS_SAMPLES), max_spp=total)
-    rule = StoppingRule(target_error=target_error, max_time=max_time)
+    passes = DEFAULT_PASSES if target_error is None else TARGET_PASSES
+    plan = PassPlan(seed=int(seed), max_spp=total,
+                    pass_spp=pass_spp or pass_spp_for(total, width * height, passes=passes, pass_samples=PASS_SAMPLES))
     check_render(width, height, total, channels=5 + len(loaded_integrator.aov_names()))
+    rule = StoppingRule(target_error=target_error, max_time=max_time)
 
     # ---------------------------------------------------- the task
     if executor.distributed:

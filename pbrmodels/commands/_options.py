@@ -1,0 +1,51 @@
+"""Options shared by ``render``, ``report`` and ``fit-sweep``: convergence
+(``--target-error``, ``--max-spp``, ``--max-time``) and distribution
+(``--workers``, ``--scheduler``). Each ``check_*`` raises a one-line
+:class:`~pbrmodels.errors.UserError` (exit 2) before any work starts."""
+
+from __future__ import annotations
+
+
+def add_convergence_options(parser) -> None:
+    group = parser.add_argument_group("convergence (pbrmodels.convergence)")
+    group.add_argument("--target-error", type=float, metavar="E",
+                       help="render in passes until the relative RMS standard error of the image is at "
+                            "most E (0 < E < 1, e.g. 0.01), or a limit below is reached")
+    group.add_argument("--max-spp", type=int, metavar="N",
+                       help="at most N samples per pixel (default with --target-error: 65536)")
+    group.add_argument("--max-time", type=float, metavar="S", help="stop rendering after S seconds")
+
+
+def add_distribution_options(parser) -> None:
+    group = parser.add_argument_group("distribution on Dask (pbrmodels.distributed)")
+    group.add_argument("--workers", type=int, metavar="N",
+                       help="run the work on a local Dask cluster of N worker processes, each with "
+                            "its share of the cores (default: in-process, no cluster)")
+    group.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the work on an existing Dask cluster (`dask scheduler`, then "
+                            "`dask worker ADDRESS` on each machine), e.g. tcp://10.0.0.1:8786")
+
+
+def check_convergence_options(args) -> None:
+    from pbrmodels.convergence import check_max_spp, check_max_time, check_target_error
+    from pbrmodels.errors import UserError
+
+    check_target_error(args.target_error)
+    check_max_spp(args.max_spp)
+    check_max_time(args.max_time)
+    if args.target_error is not None and getattr(args, "spp", None) is not None:
+        raise UserError("--spp fixes the samples per pixel, --target-error lets the error decide: "
+                        "give one (bound a --target-error render with --max-spp)")
+
+
+def check_distribution_options(args) -> None:
+    from pbrmodels.distributed import check_options
+
+    check_options(args.workers, args.scheduler)
+
+
+def executor(args):
+    """The :func:`pbrmodels.distributed.executor` the options ask for."""
+    from pbrmodels.distributed import executor as make
+
+    return make(workers=args.workers, scheduler=args.scheduler)
