@@ -136,6 +136,19 @@ def transaction():
             _current = None
 
 
+def transactional(function):
+    """Decorator: run ``function`` inside :func:`transaction`, so that a
+    library call (not only a CLI command) that fails leaves no partial output."""
+    import functools
+
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        with transaction():
+            return function(*args, **kwargs)
+
+    return wrapper
+
+
 def abort() -> None:
     """Roll the current transaction back now (from any thread) and refuse
     further writes to it; then run the :func:`on_abort` callbacks. The CLI

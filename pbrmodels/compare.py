@@ -201,11 +201,13 @@ def nice_ceiling(value: float) -> float:
 
 
 def false_colour(delta_e: np.ndarray, vmax: float | None = None, *, legend: bool = True,
-                 unit: str = "dE2000") -> np.ndarray:
+                 unit: str = "ΔE2000") -> np.ndarray:
     """An 8-bit (H', W, 3) viridis picture of ``delta_e`` (H, W) from 0 to
     ``vmax`` (default: the 99th percentile, rounded up to 1, 2 or 5 × 10^k),
     non-finite pixels magenta, with a labelled colour bar below when ``legend``."""
-    from PIL import Image, ImageDraw, ImageFont
+    from PIL import Image, ImageDraw
+
+    from pbrmodels.imaging import label_font
 
     delta_e = np.asarray(delta_e, dtype=np.float64)
     finite = np.isfinite(delta_e)
@@ -226,7 +228,7 @@ def false_colour(delta_e: np.ndarray, vmax: float | None = None, *, legend: bool
     ramp = viridis(np.linspace(0, 1, max(1, w - 2 * margin)))[None].repeat(bar_h, axis=0)
     sheet.paste(Image.fromarray(np.round(ramp * 255).astype(np.uint8)), (margin, h + 3))
     draw = ImageDraw.Draw(sheet)
-    font = ImageFont.load_default()
+    font = label_font()
     y = h + bar_h + 4
     draw.text((margin, y), "0", fill=(230, 230, 230), font=font)
     right = f"{vmax:g} {unit}"

@@ -79,6 +79,19 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, bool]:
     return (data[..., None] if data.ndim == 2 else data), False
 
 
+def label_font(size: int = 11):
+    """The font of every label drawn into an image: DejaVu Sans (shipped
+    with matplotlib), which has the Greek and mathematical glyphs labels use
+    (Δ, α, θ, ±, ×); Pillow's built-in Aileron lacks them and draws boxes.
+    Falls back to Pillow's default where matplotlib's font cannot be found."""
+    try:
+        from matplotlib import font_manager
+
+        return ImageFont.truetype(font_manager.findfont("DejaVu Sans", fallback_to_default=False), size)
+    except Exception:  # noqa: BLE001 - any failure: the built-in font still draws ASCII
+        return ImageFont.load_default()
+
+
 def contact_sheet(tiles: list[np.ndarray], labels: list[str], columns: int = 4,
                   *, linear: bool = True, pad: int = 6, label_height: int = 18) -> np.ndarray:
     """Arrange equally sized tiles in a grid with a text label under each.
@@ -104,7 +117,7 @@ def contact_sheet(tiles: list[np.ndarray], labels: list[str], columns: int = 4,
     rows = (len(tiles8) + columns - 1) // columns
     sheet = Image.new("RGB", (columns * (w + pad) + pad, rows * (h + label_height + pad) + pad), (32, 32, 32))
     draw = ImageDraw.Draw(sheet)
-    font = ImageFont.load_default()
+    font = label_font()
     for i, (tile, label) in enumerate(zip(tiles8, labels)):
         x = pad + (i % columns) * (w + pad)
         y = pad + (i // columns) * (h + label_height + pad)

@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from pbrmodels.atomic import ensure_writable, write_text
+from pbrmodels.atomic import ensure_writable, transactional, write_text
 from pbrmodels.errors import UserError
 from pbrmodels.exr import write_exr
 from pbrmodels.imaging import contact_sheet, write_png
@@ -21,6 +21,7 @@ from pbrmodels.render import render_scene
 from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
 
 
+@transactional  # a failed or interrupted run leaves out_dir as it was
 def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[int, int] = (320, 240),
                     variant: str = "llvm_ad_rgb", seed: int = 0, materials: dict | None = None,
                     progress=sys.stderr) -> dict[str, dict]:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import datetime
 import html
 import json
+import re
 import sys
 import time
 from dataclasses import dataclass, field
@@ -34,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pbrmodels.atomic import ensure_writable, write_text
+from pbrmodels.atomic import copy_file, ensure_writable, make_dirs, transactional, write_text
 from pbrmodels.compare import ImageDifference, compare_images, false_colour
 from pbrmodels.errors import UserError
 from pbrmodels.exr import write_exr
@@ -135,16 +136,22 @@ def check_manifests(selected: list[Manifest], manifests: dict[str, Manifest], qu
 
 # ---------------------------------------------------------------- the report
 
+@transactional  # a failed or interrupted report leaves out_dir as it was
 def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None = None, seed: int = 0,
                  previews: bool = True, fits: bool = True, manifests: dict[str, Manifest] | None = None,
-                 preview_options: dict | None = None, progress=sys.stderr) -> Path:
+                 preview_options: dict | None = None, progress=sys.stderr, target_error: float | None = None,
+                 max_spp: int | None = None, max_time: float | None = None, executor=None) -> Path:
     """Render, compare and write ``out_dir/index.html``; returns its path.
 
     ``scenes`` restricts the report to those manifest names; ``manifests``
     replaces the scene library (tests); ``preview_options`` overrides the
     keyword arguments of :func:`~pbrmodels.preview.render_previews`
     (``spp``, ``resolution``, ``materials``); ``progress`` receives one line
-    per step (``None``: silent).
+    per step (``None``: silent). Each scene render runs in passes
+    (:func:`pbrmodels.render.render_converged`) until the manifest's target
+    error at this quality (``target_error`` replaces it for every render),
+    its spp, ``max_spp`` or ``max_time`` seconds; ``executor`` (a
+    :mod:`pbrmodels.distributed` executor) runs the passes, in-process by default.
     """
     if quality not in QUALITIES:
         raise UserError(f"quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
@@ -158,14 +165,15 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
     selected = select_manifests(manifests, scenes)
     if not (selected or previews or fits):
         raise UserError("nothing to report: no scenes, --no-previews and --no-fits")
-    _say(progress, f"checking {len(selected)} scene manifests")
     check_manifests(selected, manifests, quality)
+    _say(progress, f"checked {len(selected)} scene manifests")  # after: a bad one gives one line only
     report = Report(out_dir=out_dir, quality=quality)
 
     # ---------------------------------------------------- scenes
     for manifest in selected:
         for render in manifest.renders:
-            result = render_one(manifest, render, out_dir, quality, seed, progress)
+            result = render_one(manifest, render, out_dir, quality, seed, progress,
+                                {"target_error": target_error, "max_spp": max_spp, "max_time": max_time}, executor)
             report.renders[(manifest.name, render.label)] = result
     for manifest in selected:
         for c in manifest.compare:
@@ -204,28 +212,43 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
     return index
 
 
-def render_one(manifest: Manifest, render: Render, out_dir: Path, quality: str, seed: int, progress) -> RenderResult:
-    """Render one manifest entry to ``scenes/<manifest>/<label>.exr`` and ``.png``."""
-    from pbrmodels.render import load_integrator, load_scene, render_scene
+def render_one(manifest: Manifest, render: Render, out_dir: Path, quality: str, seed: int, progress,
+               limits: dict | None = None, executor=None) -> RenderResult:
+    """Render one manifest entry to ``scenes/<manifest>/<label>.exr`` (with its
+    standard-error layer) and ``.png``; ``limits`` may hold ``target_error``
+    (replacing the manifest's), ``max_spp`` and ``max_time``."""
+    from pbrmodels.render import render_converged
 
     import pbrmodels
 
+    limits = limits or {}
     pbrmodels.set_variant(manifest.variant)
     spp = manifest.spp_for(render, quality)
+    target = limits.get("target_error") or manifest.target_error_for(render, quality)
     parameters = manifest.parameters_for(render, quality)
-    scene = load_scene(render.scene, parameters)
-    integrator = load_integrator(render.integrator)
     name = f"{manifest.name} [{render.label}]"
-    image, meta = render_scene(scene, spp=spp, seed=seed, integrator=integrator, progress=progress, label=name)
-    image = image[..., :3]
+    result = render_converged(render.scene, parameters=parameters, integrator=render.integrator, seed=seed,
+                              spp=spp, target_error=target, max_spp=limits.get("max_spp"),
+                              max_time=limits.get("max_time"), executor=executor, progress=progress, label=name)
+    image, meta = result.image[..., :3], result.metadata
     folder = out_dir / "scenes" / manifest.name
-    folder.mkdir(parents=True, exist_ok=True)
+    make_dirs(folder)  # recorded: an interrupted report removes it again
     metadata = {"scene": render.scene.name, "manifest": manifest.name, "render": render.label,
                 "integrator": render.integrator, "parameters": parameters, "quality": quality, **meta}
-    exr = write_exr(folder / f"{render.label}.exr", image, metadata)
+    exr = write_exr(folder / f"{render.label}.exr", image, metadata, layers=result.layers or None)
     png = write_png(folder / f"{render.label}.png", image)
-    _say(progress, f"{name}: {meta['resolution'][0]}×{meta['resolution'][1]}, {spp} spp, {meta['seconds']:.1f} s")
+    _say(progress, f"{name}: {meta['resolution'][0]}×{meta['resolution'][1]}, {meta['spp']} spp, "
+                   f"{meta['seconds']:.1f} s, {error_text(meta)}")
     return RenderResult(manifest, render, image, exr, png, metadata)
+
+
+def error_text(meta: dict) -> str:
+    """The achieved error of a render (:mod:`pbrmodels.convergence`) and its target, in words."""
+    error = meta.get("error")
+    text = "error not estimated" if error is None else f"error {error:.2g}"
+    if meta.get("target_error") is not None:
+        text += f" (target {meta['target_error']:g}{'' if meta.get('target_reached') else ', not reached'})"
+    return text
 
 
 def compare_one(manifest: Manifest, c: Comparison, manifests: dict, renders: dict, out_dir: Path) -> ComparisonResult:
@@ -259,7 +282,7 @@ def halftone_section(previews: dict, out_dir: Path) -> dict:
     name, entry = next(iter(previews.items()))
     tone = halftone.to_tone(read_exr(entry["exr"])[0], linear=True)
     sheet, results = halftone.methods_sheet(tone, levels=2, serpentine=True)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_dirs(out_dir)
     path = write_png(out_dir / "methods.png", sheet)
     return {"source": name, "sheet": path, "figures": {method: mse for method, _, mse in results}}
 
@@ -274,12 +297,10 @@ DATA_FITS = DATA_SCENES.parent / "fits"
 
 def copy_sweep_plots(out_dir: Path) -> list[Path]:
     """Copy the committed sweep's figures next to the page (links stay relative)."""
-    import shutil
-
     plots = sorted(DATA_FITS.glob("*.png"))
     if plots:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    return [Path(shutil.copy2(p, out_dir / p.name)) for p in plots]
+        make_dirs(out_dir)
+    return [copy_file(p, out_dir / p.name) for p in plots]
 
 
 def default_fit_rows(quality: str) -> tuple[list[dict] | None, str]:
@@ -389,7 +410,7 @@ def page(report: Report) -> str:
                 f"width='{md['resolution'][0]}' height='{md['resolution'][1]}' alt='{e(render.title)}'></a>"
                 f"<figcaption><b>{e(render.title)}</b>{e(render.caption)}<br>"
                 f"<code>{e(json.dumps(render.integrator))}</code><br>"
-                f"{md['spp']} spp, seed {md['seed']}, {md['seconds']:.1f} s · "
+                f"{md['spp']} spp, seed {md['seed']}, {md['seconds']:.1f} s, {e(error_text(md))} · "
                 f"<a href='{e(_rel(r.exr, report))}'>EXR</a></figcaption></figure>")
         out.append("</div>")
         comps = [c for c in report.comparisons if c.manifest is m]
@@ -469,7 +490,7 @@ def _comparison_html(c: ComparisonResult, report: Report) -> str:
 
     def fig(path: Path, caption: str, width: int) -> str:
         return (f"<figure><a href='{e(_rel(path, report))}'><img src='{e(_rel(path, report))}' width='{width}' "
-                f"alt='{e(caption)}'></a><figcaption>{caption}</figcaption></figure>")
+                f"alt='{e(_text(caption))}'></a><figcaption>{caption}</figcaption></figure>")
 
     w = d.width
     parts = [f"<h3 id='{e(_anchor(c))}'>{e(title)}</h3><p>{e(c.comparison.caption)}</p><div class='grid'>",
@@ -482,6 +503,11 @@ def _comparison_html(c: ComparisonResult, report: Report) -> str:
              f"<tr><td class='num'>{d.rmse:.4g}</td><td class='num'>{d.relmse:.4g}</td>"
              f"<td class='num'>{d.delta_e_mean:.2f}</td><td class='num'>{d.delta_e_p95:.2f}</td></tr></table>"]
     return "".join(parts)
+
+
+def _text(markup: str) -> str:
+    """The plain text of a caption's HTML (for ``alt``): tags dropped, entities decoded."""
+    return " ".join(html.unescape(re.sub(r"<[^>]*>", " ", markup)).split())
 
 
 def _anchor(c: ComparisonResult) -> str:
