@@ -53,12 +53,17 @@ Keys (required unless a default is given):
 ``parameters``
     ``{"preview": {...}, "final": {...}}`` (each optional): values for the
     XML file's ``<default name=...>`` parameters (resolution, depth ...).
+``target_error``
+    ``{"final": E}`` (either quality optional, 0 < E < 1): at that quality
+    each render runs in passes until its relative RMS standard error is at
+    most E (:mod:`pbrmodels.convergence`), and ``spp`` becomes the largest
+    spp it may take. Without it the quality renders exactly ``spp``.
 ``renders``
     A non-empty list; each render has a unique ``label`` (letters, digits,
     ``_``, ``-``; the output files are ``<label>.exr`` / ``.png``) and an
     ``integrator`` (a ``mi.load_dict`` dictionary, any registered
-    integrator, ours included). Optional: ``title``, ``caption``, ``spp``
-    and ``parameters`` (as above, overriding the manifest's for this
+    integrator, ours included). Optional: ``title``, ``caption``, ``spp``,
+    ``target_error`` and ``parameters`` (as above, overriding the manifest's for this
     render), ``scene`` (another XML file for this render).
 ``compare``
     Optional list of ``[A, B]`` or ``[A, B, caption]``: the report shows
@@ -90,8 +95,9 @@ QUALITIES = ("preview", "final")
 DEFAULT_VARIANT = "llvm_ad_rgb"
 
 _LABEL = re.compile(r"^[A-Za-z0-9_-]+$")
-_MANIFEST_KEYS = {"title", "description", "scene", "order", "variant", "spp", "parameters", "renders", "compare"}
-_RENDER_KEYS = {"label", "title", "caption", "integrator", "spp", "parameters", "scene"}
+_MANIFEST_KEYS = {"title", "description", "scene", "order", "variant", "spp", "parameters", "renders", "compare",
+                  "target_error"}
+_RENDER_KEYS = {"label", "title", "caption", "integrator", "spp", "parameters", "scene", "target_error"}
 
 
 @dataclass(frozen=True)
@@ -105,6 +111,7 @@ class Render:
     caption: str = ""
     spp: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
+    target_error: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -130,6 +137,7 @@ class Manifest:
     parameters: dict = field(default_factory=dict)
     variant: str = DEFAULT_VARIANT
     order: float = 100.0
+    target_error: dict = field(default_factory=dict)
 
     def render(self, label: str) -> Render:
         """The render called ``label``; :class:`UserError` listing the labels otherwise."""
@@ -143,6 +151,13 @@ class Manifest:
         """Samples per pixel of ``render`` at ``quality``."""
         _check_quality(quality)
         return int(render.spp.get(quality, self.spp[quality]))
+
+    def target_error_for(self, render: Render, quality: str) -> float | None:
+        """The target relative error of ``render`` at ``quality`` (render's over
+        manifest's), or ``None``: render exactly :meth:`spp_for` samples."""
+        _check_quality(quality)
+        value = render.target_error.get(quality, self.target_error.get(quality))
+        return None if value is None else float(value)
 
     def parameters_for(self, render: Render, quality: str) -> dict:
         """XML parameters of ``render`` at ``quality`` (render's over manifest's)."""
@@ -257,6 +272,7 @@ def parse_manifest(data, path: Path) -> Manifest:
             caption=_text(r, "caption", fail),
             spp=_spp(r.get("spp", {}), fail, ctx + ".spp"),
             parameters=_parameters(r.get("parameters", {}), fail, ctx + ".parameters"),
+            target_error=_target_error(r.get("target_error", {}), fail, ctx + ".target_error"),
         ))
 
     compare = []
@@ -272,7 +288,8 @@ def parse_manifest(data, path: Path) -> Manifest:
 
     return Manifest(name=path.stem, path=path, title=title, description=description, spp=spp,
                     renders=tuple(renders), compare=tuple(compare), parameters=parameters,
-                    variant=variant, order=float(order))
+                    variant=variant, order=float(order),
+                    target_error=_target_error(data.get("target_error", {}), fail, "target_error"))
 
 
 def resolve(ref: str, manifest: Manifest, manifests: dict[str, Manifest]) -> tuple[Manifest, Render]:
@@ -314,6 +331,16 @@ def _spp(value, fail, where: str, required: bool = False) -> dict:
         n = value[q]
         if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
             fail(f"{where}.{q} must be a positive integer, got {n!r}")
+    return dict(value)
+
+
+def _target_error(value, fail, where: str) -> dict:
+    if not isinstance(value, dict):
+        fail(f"{where!r} must be an object {{\"final\": E}}, got {value!r}")
+    _unknown_keys(value, set(QUALITIES), fail, where + ".")
+    for q, e in value.items():
+        if isinstance(e, bool) or not isinstance(e, (int, float)) or not 0 < e < 1:
+            fail(f"{where}.{q} must be a relative error between 0 and 1 (exclusive), got {e!r}")
     return dict(value)
 
 

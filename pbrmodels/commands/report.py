@@ -17,6 +17,10 @@ def add_arguments(parser):
     parser.add_argument("--no-previews", dest="previews", action="store_false",
                         help="leave out the material previews")
     parser.add_argument("--no-fits", dest="fits", action="store_false", help="leave out the default fits")
+    from pbrmodels.commands._options import add_convergence_options, add_distribution_options
+
+    add_convergence_options(parser)
+    add_distribution_options(parser)
 
 
 def run(args) -> int:
@@ -24,7 +28,13 @@ def run(args) -> int:
     from pbrmodels.report import build_report
 
     args.seed = limits.seed(args.seed)
-    index = build_report(args.out, quality=args.quality, scenes=args.scene, seed=args.seed,
-                         previews=args.previews, fits=args.fits)
+    from pbrmodels.commands._options import check_convergence_options, check_distribution_options, executor
+
+    check_convergence_options(args)
+    check_distribution_options(args)
+    with executor(args) as ex:  # the scenes' render passes run on it
+        index = build_report(args.out, quality=args.quality, scenes=args.scene, seed=args.seed,
+                             previews=args.previews, fits=args.fits, target_error=args.target_error,
+                             max_spp=args.max_spp, max_time=args.max_time, executor=ex)
     print(f"wrote {index}")
     return 0
