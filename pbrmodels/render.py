@@ -58,16 +58,50 @@ _LOCATION = re.compile(r"\[[\w.]+:\d+\]\s*")
 
 
 def mitsuba_message(error: BaseException) -> str:
-    """Mitsuba's loader error as one line: source locations such as
-    ``[parser.cpp:1718]`` dropped, a Python plugin's traceback reduced to
-    its final ``Error: message`` line, remaining lines joined with '; '."""
+    """Mitsuba's loader error as one line a user can act on.
+
+    Source locations such as ``[parser.cpp:1718]`` are dropped; the place in
+    the scene is kept short (``cornell_box.xml line 12, col 4`` or ``node
+    's.bsdf'``); an error raised in a Python plugin's constructor is reduced
+    to the plugin's own message (Mitsuba flattens the traceback into its
+    text); "Found N unreferenced properties ..." becomes the list of the
+    properties the plugin does not take; remaining lines are joined with '; '.
+
+    Examples
+    --------
+    >>> print(mitsuba_message(RuntimeError('[parser.cpp:444] While loading dictionary node "s.bsdf": '
+    ...     'Found 1 unreferenced property in bsdf plugin of type "diffuse":\\n  - integer "foo": 1')))
+    node 's.bsdf': the bsdf plugin "diffuse" has no parameter "foo" (integer 1 given)
+    """
     text = _LOCATION.sub("", str(error)).strip()
-    if "Traceback (most recent call last):" in text:
-        head, _, tail = text.partition("Traceback (most recent call last):")
+    where = ""
+    place = re.match(r'(?:At|While loading) (?:dictionary node "([^"]*)"|(.+?) \(line (\d+), col (\d+)\)):\s*',
+                     text)
+    if place:
+        node, path, line, col = place.groups()
+        where = f"node {node!r}: " if node is not None else f"{Path(path).name} line {line}, col {col}: "
+        text = text[place.end():]
+    if "Traceback (most recent call last):" in text:  # a Python plugin raised: keep its own message
+        tail = text.partition("Traceback (most recent call last):")[2]
         last = [line.strip() for line in tail.strip().splitlines() if line.strip()][-1:]
-        text = head.strip() + " " + (last[0] if last else "")
+        return where + re.sub(r"^\w*(?:Error|Exception): ", "", last[0] if last else text)
+    unused = re.match(r'Found \d+ unreferenced propert(?:y|ies) in (\w+) plugin of type "([^"]+)":?(.*)', text, re.S)
+    if unused:
+        kind, plugin, listing = unused.groups()
+        found = re.findall(r'-\s*(\w+)\s+"([^"]+)"(?::\s*(.*))?', listing)
+        names = ", ".join(f'"{name}" ({typ} {value.strip()} given)' for typ, name, value in found)
+        return (f'{where}the {kind} plugin "{plugin}" has no parameter{"s" if len(found) > 1 else ""} '
+                f"{names or listing.strip()}")
+    missing = re.match(r'failed to instantiate unknown plugin of type "([^"]+)": \[PluginManager\] Plugin .* not found',
+                       text)
+    if missing:
+        return f'{where}unknown plugin "{missing.group(1)}"'
+    if text.startswith("Found unused parameters:"):
+        names = [line.strip(" -") for line in text.splitlines()[1:] if line.strip()]
+        return (f"{where}unused parameters {', '.join(names)} (the scene declares no <default name=...> "
+                "for them)")
     lines = [line.strip() for line in text.splitlines() if line.strip()]
-    return "; ".join(lines)
+    return where + "; ".join(lines)
 
 
 def load_scene(path: str | os.PathLike, parameters: dict | None = None):
