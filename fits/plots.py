@@ -168,3 +168,48 @@ def plot_sweep(rows: list[dict], folder) -> list[str]:
     fig.tight_layout(rect=(0, 0, 1 - 1.5 / (3.4 * len(models) + 1.6), 1))
     _save(fig, folder / "error_vs_alpha.png")
     return ["n_vs_alpha.png", "m_vs_alpha.png", "error_vs_alpha.png"]
+
+
+def plot_image_space(fit, path, *, heat_max: float = 10.0) -> None:
+    """An image-space fit (:class:`pbrmodels.fits.image_space.ImageSpaceFit`)
+    as one figure: the loss and ΔE2000 (mean, p95) per step with the
+    start's evaluated figures as dashed lines, and the ΔE2000 maps of the
+    start and of the fit against the target (same 0 … ``heat_max`` scale)."""
+    plt = _pyplot()
+    record, images = fit.record, fit.images
+    history = record["history"]
+    steps = [h["step"] for h in history]
+    start = record["evaluation"][record["start_name"]]
+    final = record["evaluation"]["image_space"]
+    label = record["start_name"].replace("_", "-")
+
+    fig = plt.figure(figsize=(13.0, 4.0), constrained_layout=True)
+    grid = fig.add_gridspec(1, 4, width_ratios=(1.0, 1.0, 1.1, 1.1))
+    ax = fig.add_subplot(grid[0])
+    ax.plot(steps, [h["loss"] for h in history], color="#1f77b4", lw=1.0, label="step render")
+    ax.axhline(start["loss"], color="#7f7f7f", ls="--", lw=1.0, label=f"{label} fit (evaluation)")
+    ax.axhline(final["loss"], color="#d62728", ls="--", lw=1.0, label="image-space fit (evaluation)")
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_ylabel(f"loss ({record['loss_function']})")
+    ax.legend(fontsize=7)
+    ax = fig.add_subplot(grid[1])
+    ax.plot(steps, [h["delta_e_mean"] for h in history], color="#1f77b4", lw=1.0, label="mean")
+    ax.plot(steps, [h["delta_e_p95"] for h in history], color="#ff7f0e", lw=1.0, label="p95")
+    for key, colour in (("delta_e_mean", "#1f77b4"), ("delta_e_p95", "#ff7f0e")):
+        ax.axhline(start[key], color=colour, ls=":", lw=1.0)
+        ax.axhline(final[key], color=colour, ls="--", lw=1.0)
+    ax.set_xlabel("step")
+    ax.set_ylabel("ΔE2000 (dotted: start, dashed: fit)")
+    ax.legend(fontsize=7)
+    for index, (key, name, figures) in enumerate((("delta_e_start", f"{label} fit", start),
+                                                   ("delta_e_fit", "image-space fit", final))):
+        ax = fig.add_subplot(grid[2 + index])
+        shown = ax.imshow(images[key], cmap="viridis", vmin=0.0, vmax=heat_max)
+        ax.set_title(f"ΔE2000, {name}: mean {figures['delta_e_mean']:.2f}, p95 {figures['delta_e_p95']:.1f}",
+                     fontsize=8)
+        ax.set_axis_off()
+    fig.colorbar(shown, ax=ax, fraction=0.046)
+    fig.suptitle(f"{record.get('model', '')} image-space fit, {record['scene']} scene, "
+                 f"{record['steps']} steps at {record['spp']} spp", fontsize=9)
+    _save(fig, path)
