@@ -126,11 +126,35 @@ def row_of(result: dict) -> dict:
     }
 
 
-def run_sweep(config: dict, folder, *, progress: bool = True) -> dict:
-    """Fit every model to every reference of ``config``; write the table
-    and plots into ``folder``. Returns the JSON table."""
+#: References per task when a sweep runs on Dask (:mod:`pbrmodels.distributed`).
+CHUNK_REFERENCES = 8
+
+
+def fit_chunk(task: tuple) -> list[dict]:
+    """One distributed unit of a sweep: ``(model, references, loss, options)``
+    → the results of :func:`~pbrmodels.fits.fitting.fit_references`."""
     import warnings
 
+    from pbrmodels.fits.cache import enable_jax_compilation_cache
+
+    model, references, loss, options = task
+    enable_jax_compilation_cache()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FitWarning)
+        return fit_references(model, references, loss=loss, **options)
+
+
+def run_sweep(config: dict, folder, *, progress: bool = True, executor=None,
+              chunk: int = CHUNK_REFERENCES) -> dict:
+    """Fit every model to every reference of ``config``; write the table
+    and plots into ``folder``. Returns the JSON table.
+
+    ``executor`` (:mod:`pbrmodels.distributed`) runs the fits on a Dask
+    cluster in tasks of ``chunk`` references (:func:`fit_chunk`), merged in
+    the table's order; in-process (the default) each model is one batch. A
+    fit does not depend on the other fits of its batch, so the table is the
+    same either way (``seconds`` aside).
+    """
     import pbrmodels
     from pbrmodels.atomic import atomic_path, ensure_writable
     from pbrmodels.fits.plots import plot_sweep
@@ -142,19 +166,19 @@ def run_sweep(config: dict, folder, *, progress: bool = True) -> dict:
     bar = _progress(len(references) * len(config["models"]), progress)
     start = time.perf_counter()
     results = []
-    try:
-        for model in config["models"]:
-            bar.set_description(model)
-            opts = dict(options)
-            if model != "torrance_sparrow":
-                opts.pop("fit_fresnel", None)
-            with warnings.catch_warnings():
-                # Non-converged fits are listed in the table's not_converged.
-                warnings.simplefilter("ignore", FitWarning)
-                results += fit_references(model, references, loss=config.get("loss", "ngan"),
-                                          progress=bar.update, **opts)
-    finally:
-        bar.close()
+    if executor is not None and executor.distributed:
+        loss = config.get("loss", "ngan")
+        tasks = [(model, references[i:i + chunk], loss, _model_options(model, options))
+                 for model in config["models"] for i in range(0, len(references), chunk)]
+        try:
+            for task, fitted in zip(tasks, executor.map(fit_chunk, tasks)):
+                bar.set_description(task[0])
+                bar.update(len(task[1]))
+                results += fitted
+        finally:
+            bar.close()
+    else:
+        _fit_here(config, references, options, bar, results)
     rows = [row_of(r) for r in results]
     table = {"config": config, "seconds": round(time.perf_counter() - start, 2),
              "versions": pbrmodels.versions(),
@@ -172,6 +196,27 @@ def run_sweep(config: dict, folder, *, progress: bool = True) -> dict:
         Path(tmp).write_text(buffer.getvalue())
     plot_sweep(rows, folder)
     return table
+
+
+def _model_options(model: str, options: dict) -> dict:
+    """The sweep's options that apply to ``model`` (only Torrance–Sparrow fits a Fresnel term)."""
+    return {k: v for k, v in options.items() if k != "fit_fresnel" or model == "torrance_sparrow"}
+
+
+def _fit_here(config: dict, references: list, options: dict, bar, results: list) -> None:
+    """Every model fitted in-process, one batch per model, appended to ``results``."""
+    import warnings
+
+    try:
+        for model in config["models"]:
+            bar.set_description(model)
+            with warnings.catch_warnings():
+                # Non-converged fits are listed in the table's not_converged.
+                warnings.simplefilter("ignore", FitWarning)
+                results += fit_references(model, references, loss=config.get("loss", "ngan"),
+                                          progress=bar.update, **_model_options(model, options))
+    finally:
+        bar.close()
 
 
 def _csv_value(value):

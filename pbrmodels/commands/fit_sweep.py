@@ -21,6 +21,9 @@ def add_arguments(parser):
                              "(default: the committed sweep; quick: a smoke test in seconds)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from pbrmodels.commands._options import add_distribution_options
+
+    add_distribution_options(parser)
 
 
 def run(args) -> int:
@@ -28,10 +31,14 @@ def run(args) -> int:
     from pbrmodels.atomic import ensure_writable
     from pbrmodels.fits.sweep import load_config, run_sweep
 
+    from pbrmodels.commands._options import check_distribution_options, executor
+
+    check_distribution_options(args)
     config = load_config(args.config)
     enable_jax_compilation_cache()
     ensure_writable(args.out, directory=True)
-    table = run_sweep(config, args.out, progress=not args.no_progress)
+    with executor(args) as ex:  # chunks of references on Dask workers, or in-process
+        table = run_sweep(config, args.out, progress=not args.no_progress, executor=ex)
     count = len(table["fits"])
     failed = table["not_converged"]
     if failed:
