@@ -57,9 +57,9 @@ class CheckResult:
         """True unless the verdict is ``"fail"``."""
         return self.verdict != "fail"
 
-    def as_dict(self) -> dict:
-        """JSON-ready form: large arrays are replaced by their shape."""
-        return {
+    def as_dict(self, data: bool = True) -> dict:
+        """JSON-ready form (large arrays replaced by their shape; no ``data`` when ``data`` is False)."""
+        out = {
             "name": self.name,
             "claim": self.claim,
             "statistic": _json_value(self.statistic),
@@ -67,8 +67,10 @@ class CheckResult:
             "verdict": self.verdict,
             "message": self.message,
             "seconds": _json_value(self.seconds),
-            "data": {key: _json_value(value) for key, value in self.data.items()},
         }
+        if data:
+            out["data"] = {key: _json_value(value) for key, value in self.data.items()}
+        return out
 
 
 def skipped(name: str, claim: str, why: str) -> CheckResult:
@@ -143,17 +145,20 @@ class Report:
                      f"all checks passed ({passes} passed, {skips} skipped)")
         return "\n".join(lines)
 
-    def as_dict(self) -> dict:
-        """JSON-ready form of the whole report (what ``validation.json`` holds)."""
-        return {
+    def as_dict(self, data: bool = True) -> dict:
+        """JSON-ready form of the whole report (what ``validation.json`` holds); ``data=False``
+        leaves out the numbers behind the plots."""
+        out = {
             "bsdf": self.bsdf,
             "variant": self.variant,
             "quick": self.quick,
             "passed": self.passed,
             "failed": [c.name for c in self.failures],
-            "checks": [c.as_dict() for c in self.checks],
-            "lobes": [_json_value(lobe) for lobe in self.lobes],
+            "checks": [c.as_dict(data) for c in self.checks],
         }
+        if data:
+            out["lobes"] = [_json_value(lobe) for lobe in self.lobes]
+        return out
 
 
 def _fmt(x: float, spec: str = ".4g") -> str:

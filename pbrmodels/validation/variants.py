@@ -19,14 +19,20 @@ import numpy as np
 from pbrmodels.validation import evaluate
 from pbrmodels.validation.result import CheckResult, judged, skipped
 
-#: agreement required between the variants (both float32)
+#: agreement required between the variants' eval_pdf (scalar variants compute in Python floats,
+#: i.e. float64, JIT ones in float32)
 RELATIVE, ABSOLUTE = 1e-5, 1e-6
+
+#: ... and between their samples: sampling a sharp lobe (cos θ = u^(1/(n+1)) near 1, then
+#: sin θ = √(1 − cos²θ)) loses digits in float32, so wo, weight and pdf agree less closely
+SAMPLE_RELATIVE, SAMPLE_ABSOLUTE = 1e-3, 1e-5
 
 #: fraction of samples allowed to take another branch (a variate on a component's boundary)
 SAMPLE_BRANCH_FRACTION = 0.01
 
-CLAIM = (f"scalar and JIT variants agree within {RELATIVE:g} relative + {ABSOLUTE:g} "
-         f"(eval_pdf everywhere, sample() but for {SAMPLE_BRANCH_FRACTION:.0%} of variates)")
+CLAIM = (f"scalar and JIT variants agree: eval_pdf within {RELATIVE:g} relative + {ABSOLUTE:g}, "
+         f"sample() within {SAMPLE_RELATIVE:g} + {SAMPLE_ABSOLUTE:g} but for {SAMPLE_BRANCH_FRACTION:.0%} "
+         "of the variates")
 
 
 def counterpart(variant: str) -> str:
@@ -46,11 +52,11 @@ def _evaluate_all(bsdf_dict, wi, wo, s1, s2):
     return value, pdf, swo, weight, spdf
 
 
-def _close(a, b):
+def _close(a, b, rtol=RELATIVE, atol=ABSOLUTE):
     """Per row: a and b agree (NaN equals NaN: finiteness is another check's)."""
     a, b = a.reshape(len(a), -1), b.reshape(len(b), -1)
-    same = np.isclose(a, b, rtol=RELATIVE, atol=ABSOLUTE, equal_nan=True)
-    return same.all(1), np.nanmax(np.abs(a - b) / (RELATIVE * np.abs(b) + ABSOLUTE), axis=1, initial=0.0)
+    same = np.isclose(a, b, rtol=rtol, atol=atol, equal_nan=True)
+    return same.all(1), np.nanmax(np.abs(a - b) / (rtol * np.abs(b) + atol), axis=1, initial=0.0)
 
 
 def check_variants(bsdf_dict: dict, *, activate: Callable[[str], object], count: int = 256, seed: int = 4,
@@ -101,7 +107,8 @@ def check_variants(bsdf_dict: dict, *, activate: Callable[[str], object], count:
     stat = float(max(ex_v.max(), ex_p.max()))
     # a rejected sample (zero weight in both) may have any wo and pdf
     used = np.any(w_j != 0, axis=1) | np.any(w_s != 0, axis=1)
-    ok_sample = _close(wo_j, wo_s)[0] & _close(w_j, w_s)[0] & _close(sp_j, sp_s)[0]
+    tol = {"rtol": SAMPLE_RELATIVE, "atol": SAMPLE_ABSOLUTE}
+    ok_sample = _close(wo_j, wo_s, **tol)[0] & _close(w_j, w_s, **tol)[0] & _close(sp_j, sp_s, **tol)[0]
     branch = float((used & ~ok_sample).sum() / max(1, used.sum()))
     ok = bool(ok_v.all() and ok_p.all() and branch <= SAMPLE_BRANCH_FRACTION)
     if ok:

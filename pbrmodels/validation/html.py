@@ -1,0 +1,239 @@
+"""``validation.json`` and ``index.html``: the report as data and as pictures.
+
+The page shows what a reader looks at rather than reads: the albedo curves
+(quadrature line, Monte-Carlo points with error bars, the line ρ = 1), the
+χ² observed and expected histograms side by side with their difference (as
+Mitsuba's ``chi2_data.py`` dump draws them), and polar plots of the lobe in
+the plane of incidence.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from pbrmodels.atomic import atomic_path, ensure_writable, transaction, write_text
+from pbrmodels.validation.result import Report
+
+CHANNEL_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")
+
+
+def _figure(*args, **kwargs):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.figure(*args, **kwargs)
+
+
+def _save(fig, path: Path) -> str:
+    import matplotlib.pyplot as plt
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    return path.name
+
+
+def plot_albedo(report: Report, path: Path) -> str | None:
+    """Directional albedo against θi: quadrature lines, MC points (±3 standard errors), ρ = 1."""
+    energy = next((c for c in report.checks if c.name == "energy" and "angles" in c.data), None)
+    if energy is None:
+        return None
+    d = energy.data
+    angles, q, mc, err = (np.asarray(d[k]) for k in ("angles", "quadrature", "mc", "mc_error"))
+    fig = _figure(figsize=(7, 4.2))
+    ax = fig.add_subplot(1, 1, 1)
+    grey = np.allclose(q, q[:, :1]) and np.allclose(mc, mc[:, :1])  # one curve says it all
+    channels = 1 if grey else q.shape[1]
+    for c in range(channels):
+        colour = "k" if grey else CHANNEL_COLOURS[c % 3] if channels == 3 else f"C{c}"
+        label = "all channels" if grey else "RGB"[c] if channels == 3 else f"channel {c}"
+        ax.plot(angles, q[:, c], "-", color=colour, lw=1.5, label=f"{label}: quadrature of eval")
+        ax.errorbar(angles, mc[:, c], yerr=3 * err[:, c], fmt="o", ms=4, color=colour, mfc="none",
+                    label=f"{label}: mean sample weight (±3σ)")
+    ax.axhline(1.0, color="0.3", ls="--", lw=1)
+    ax.text(angles.min(), 1.0, " ρ = 1", va="bottom", color="0.3")
+    top = max(1.05, float(np.nanmax(np.concatenate([q.ravel(), mc.ravel()]))) * 1.05)
+    ax.set_ylim(0, top)
+    ax.set_xlim(-2, 92)
+    ax.set_xlabel("incident angle θi (degrees)")
+    ax.set_ylabel("directional albedo ρ(θi)")
+    ax.set_title("Directional albedo: the points must sit on the lines, below ρ = 1")
+    ax.legend(fontsize=7, loc="lower left", ncol=2)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_chi2(check, path: Path) -> str | None:
+    """Observed histogram, expected counts and their difference, one χ² test."""
+    if "histogram" not in check.data:
+        return None
+    hist, expected = np.asarray(check.data["histogram"]), np.asarray(check.data["expected"])
+    rows, cols = hist.shape
+    # a small lobe gets a second, zoomed row: the cells above 1 % of the peak, plus a margin
+    r0, r1, c0, c1 = _lobe_window(np.maximum(hist, expected))
+    zoom = (r1 - r0) * (c1 - c0) < 0.25 * rows * cols
+    windows = [(0, rows, 0, cols)] + ([(r0, r1, c0, c1)] if zoom else [])
+    fig = _figure(figsize=(12, 3.4 * len(windows)))
+    for row, (r0, r1, c0, c1) in enumerate(windows):
+        h, x = hist[r0:r1, c0:c1], expected[r0:r1, c0:c1]
+        # Pearson residuals: about ±3 at most, without structure, when sample matches pdf
+        diff = np.where(x > 0, (h - x) / np.sqrt(np.where(x > 0, x, 1.0)), np.where(h > 0, np.inf, 0.0))
+        diff = np.clip(diff, -10, 10)
+        vmax = float(max(h.max(), x.max(), 1e-12))
+        limit = float(max(np.abs(diff).max(), 3.0))
+        extent = (-180 + 360 * c0 / cols, -180 + 360 * c1 / cols, -1 + 2 * r0 / rows, -1 + 2 * r1 / rows)
+        panels = (("observed (sample)", h, dict(vmin=0, vmax=vmax, cmap="viridis")),
+                  ("expected (pdf)", x, dict(vmin=0, vmax=vmax, cmap="viridis")),
+                  ("(observed − expected) / √expected", diff, dict(vmin=-limit, vmax=limit, cmap="coolwarm")))
+        for i, (title, image, style) in enumerate(panels):
+            ax = fig.add_subplot(len(windows), 3, 3 * row + i + 1)
+            im = ax.imshow(image, origin="lower", aspect="auto", interpolation="nearest", extent=extent, **style)
+            ax.set_title(title + (", zoomed" if row else ""), fontsize=10)
+            ax.set_xlabel("φ′ (degrees; 0 and ±180 = horizon)")
+            if i == 0:
+                ax.set_ylabel("cos θ′ (pole +y)")
+            fig.colorbar(im, ax=ax, fraction=0.046, pad=0.03)
+    verdict = "passed" if check.passed else "FAILED"
+    p = check.data.get("p_value", math.nan)
+    fig.suptitle(f"{check.name}: p = {p:.3g} ({verdict}); left and middle must look alike, right must be noise of "
+                 "about ±3",
+                 fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _lobe_window(counts: np.ndarray, fraction: float = 1e-2, margin: int = 3):
+    """(row0, row1, col0, col1): the box of cells above ``fraction`` of the peak, widened by ``margin``."""
+    rows, cols = np.nonzero(counts > fraction * counts.max()) if counts.max() > 0 else ([], [])
+    if len(rows) == 0:
+        return 0, counts.shape[0], 0, counts.shape[1]
+    return (max(0, rows.min() - margin), min(counts.shape[0], rows.max() + 1 + margin),
+            max(0, cols.min() - margin), min(counts.shape[1], cols.max() + 1 + margin))
+
+
+def plot_lobes(report: Report, path: Path) -> str | None:
+    """f·cos θo in the plane of incidence, one polar plot per incident angle (normal up)."""
+    if not report.lobes:
+        return None
+    fig = _figure(figsize=(4 * len(report.lobes), 3.0))
+    for i, lobe in enumerate(report.lobes):
+        ax = fig.add_subplot(1, len(report.lobes), i + 1, projection="polar")
+        ax.set_theta_zero_location("N")
+        ax.set_theta_direction(-1)
+        theta_o = np.radians(np.asarray(lobe["theta_o"]))
+        value = np.asarray(lobe["value"])
+        value = value.mean(1) if value.ndim == 2 else value
+        value = np.where(np.isfinite(value), value, 0.0)
+        peak = float(value.max()) if value.max() > 0 else 1.0
+        ax.plot(theta_o, value / peak, color="k", lw=1.5, label="f·cos θo (mean of channels)")
+        pdf = np.where(np.isfinite(lobe["pdf"]), lobe["pdf"], 0.0)
+        if np.max(pdf) > 0:
+            ax.plot(theta_o, pdf / np.max(pdf), color="tab:orange", lw=1, ls="--", label="pdf")
+        wi = math.radians(lobe["theta_i"])
+        ax.annotate("", xy=(wi, 1.0), xytext=(0, 0), arrowprops=dict(arrowstyle="<-", color="tab:blue"))
+        ax.plot([-wi], [1.0], "x", color="tab:blue")
+        if abs(theta_o).max() <= math.pi / 2 + 1e-6:
+            ax.set_thetamin(-90)
+            ax.set_thetamax(90)
+        ax.set_rticks([0.5, 1.0])
+        ax.set_yticklabels([])
+        ax.set_title(f"θi = {lobe['theta_i']:g}° (peak f·cos θo = {peak:.3g})", fontsize=10)
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.suptitle("Lobe in the plane of incidence (arrow: wi, ×: mirror direction; each normalised to its peak)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    return _save(fig, path)
+
+
+STYLE = """
+body { font-family: system-ui, sans-serif; margin: 2em; max-width: 1250px; color: #222; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 14px; }
+td, th { border-bottom: 1px solid #ddd; padding: 4px 10px; text-align: left; vertical-align: top; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+.pass { color: #1a7f37; font-weight: bold; } .fail { color: #cf222e; font-weight: bold; }
+.skip { color: #777; font-weight: bold; } .claim { color: #666; font-size: 12px; }
+.banner { padding: 0.6em 1em; border-radius: 6px; font-size: 18px; display: inline-block; }
+.banner.pass { background: #dafbe1; } .banner.fail { background: #ffebe9; }
+img { max-width: 100%; border: 1px solid #eee; margin: 0.5em 0; } code { background: #f4f4f4; padding: 1px 4px; }
+"""
+
+
+def render_html(report: Report, images: dict) -> str:
+    """The page: verdict, the table of checks, then the figures with what to look for."""
+    e = html.escape
+    ok = report.passed
+    banner = ("every check passed" if ok else
+              "FAILED: " + ", ".join(c.name for c in report.failures))
+    rows = []
+    for c in report.checks:
+        stat = "–" if math.isnan(c.statistic) else f"{c.statistic:.4g}"
+        thr = "–" if math.isnan(c.threshold) else f"{c.threshold:.4g}"
+        secs = "" if math.isnan(c.seconds) else f"{c.seconds:.1f} s"
+        rows.append(f"<tr><td><code>{e(c.name)}</code><div class='claim'>{e(c.claim)}</div></td>"
+                    f"<td class='{c.verdict}'>{c.verdict}</td><td class='num'>{stat}</td>"
+                    f"<td class='num'>{thr}</td><td class='num'>{secs}</td><td>{e(c.message)}</td></tr>")
+    parts = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
+        f"<title>validate {e(str(report.bsdf.get('type')))}</title><style>{STYLE}</style></head><body>",
+        f"<h1>BSDF validation: <code>{e(str(report.bsdf.get('type')))}</code></h1>",
+        f"<p><code>{e(json.dumps(report.bsdf))}</code> in <code>{e(report.variant)}</code>"
+        f"{' with the quick settings' if report.quick else ''}</p>",
+        f"<div class='banner {'pass' if ok else 'fail'}'>{e(banner)}</div>",
+        "<table><tr><th>check</th><th>verdict</th><th>statistic</th><th>threshold</th><th>time</th>"
+        "<th>message</th></tr>", *rows, "</table>",
+        "<p>Data: <a href='validation.json'>validation.json</a>.</p>",
+    ]
+    if images.get("albedo"):
+        parts += ["<h2>Directional albedo</h2>",
+                  "<p>Lines: ∫ f cos θo dωo by quadrature of <code>eval</code>; points: the mean weight of "
+                  "<code>sample</code>. Points off their line mean that <code>sample</code>'s weights or "
+                  "directions disagree with <code>eval</code>; a line above ρ = 1 is an energy gain.</p>",
+                  f"<img src='{images['albedo']}' alt='albedo curves'>"]
+    if images.get("lobes"):
+        parts += ["<h2>The lobe in the plane of incidence</h2>",
+                  "<p>f·cos θo (black) and the pdf (orange, dashed) for wo in the plane of incidence, the "
+                  "normal pointing up. A good sampler's pdf follows the lobe's shape.</p>",
+                  f"<img src='{images['lobes']}' alt='polar plots of the lobe'>"]
+    chi2_images = images.get("chi2", [])
+    if chi2_images:
+        parts += ["<h2>χ² tests: observed against expected</h2>",
+                  "<p>Mitsuba's <code>ChiSquareTest</code>: the histogram of sampled directions (left) and "
+                  "the pdf integrated over the same cells (middle) on a sphere parametrised with its pole "
+                  "at +y, so the lobe sits on the equator; the residuals (right, (observed − expected)/√expected, "
+                  "clipped to ±10) must look like noise of about ±3, without structure. A small lobe gets "
+                  "a second, zoomed row.</p>"]
+        parts += [f"<img src='{name}' alt='chi2 histograms'>" for name in chi2_images]
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_report(report: Report, out) -> Path:
+    """Write ``validation.json``, the PNG plots and ``index.html`` (last) into folder ``out``.
+
+    Every file is written atomically; returns the path of ``index.html``.
+    """
+    with transaction():  # all the files or none
+        return _write(report, ensure_writable(out, directory=True))
+
+
+def _write(report: Report, out: Path) -> Path:
+    images = {"albedo": plot_albedo(report, out / "albedo.png"),
+              "lobes": plot_lobes(report, out / "lobes.png"), "chi2": []}
+    for check in report.checks:
+        if check.name.startswith("chi2["):
+            angle = check.data.get("theta_deg")
+            if angle is not None:
+                name = plot_chi2(check, out / f"chi2_{angle:g}.png")
+                if name:
+                    images["chi2"].append(name)
+    write_text(out / "validation.json", json.dumps(report.as_dict(), indent=1, ensure_ascii=False) + "\n")
+    return write_text(out / "index.html", render_html(report, images))
