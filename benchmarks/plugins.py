@@ -13,7 +13,7 @@ our importance sampling is as good as Mitsuba's.
 
 Targets (issue 2): time ratio ≤ 1.2, RMSE ratio ≤ 1.5.
 
-    .venv/bin/python benchmarks/plugins.py [--ref-spp 1024] [--repeat 3]
+    .venv/bin/python benchmarks/plugins.py [--ref-spp 1024] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def main():
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--spp", type=int, default=64)
     parser.add_argument("--ref-spp", type=int, default=1024)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
     pbrmodels.set_variant("llvm_ad_rgb")
     res = (args.resolution, args.resolution)
