@@ -12,13 +12,18 @@ L* > 100.
 
 Pixels that are not finite (NaN, ±Inf) in either image are left out of
 every measure and counted in :attr:`ImageDifference.nonfinite`.
+
+Files rendered by ``pbrmodels render`` or ``report`` carry their per-pixel
+standard error (EXR layer ``stderr``); :func:`compare_files` then also says
+whether the difference is within that noise
+(:func:`pbrmodels.convergence.noise_test`).
 """
 
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import colour
@@ -44,6 +49,9 @@ class ImageDifference:
     width: int
     height: int
     nonfinite: int
+    #: :class:`pbrmodels.convergence.NoiseTest` as a dict when either image carries its
+    #: per-pixel standard error (an EXR ``stderr`` layer), else ``None``.
+    noise: dict | None = None
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -53,7 +61,12 @@ class ImageDifference:
         text = (f"RMSE {self.rmse:.5g}  relMSE {self.relmse:.5g}  "
                 f"ΔE2000 mean {self.delta_e_mean:.3f}  p95 {self.delta_e_p95:.3f}  "
                 f"({self.width}×{self.height})")
-        return text + (f"  [{self.nonfinite} non-finite pixels ignored]" if self.nonfinite else "")
+        text += f"  [{self.nonfinite} non-finite pixels ignored]" if self.nonfinite else ""
+        if self.noise is not None:
+            from pbrmodels.convergence import NoiseTest
+
+            text += "\n" + NoiseTest(**self.noise).summary()
+        return text
 
 
 # ---------------------------------------------------------------- colour
@@ -250,6 +263,18 @@ def read_linear(path: str | os.PathLike) -> np.ndarray:
     return image if linear else srgb_to_linear(image)
 
 
+def read_stderr(path: str | os.PathLike) -> np.ndarray | None:
+    """The per-pixel standard error an EXR written by ``pbrmodels render`` or
+    ``report`` carries (layer :data:`~pbrmodels.convergence.STDERR_LAYER`), or ``None``."""
+    from pbrmodels.convergence import STDERR_LAYER
+    from pbrmodels.exr import read_exr
+
+    if Path(path).suffix.lower() != ".exr":
+        return None
+    layer = read_exr(path)[1].get(STDERR_LAYER)
+    return None if layer is None else as_rgb(layer)
+
+
 def compare_files(path_a: str | os.PathLike, path_b: str | os.PathLike, out: str | os.PathLike | None = None,
                   *, vmax: float | None = None) -> ImageDifference:
     """Compare two image files (``b`` the reference); write the ΔE2000
@@ -264,6 +289,11 @@ def compare_files(path_a: str | os.PathLike, path_b: str | os.PathLike, out: str
             raise UserError(f"the difference image is written as PNG: {str(out)!r} should end in .png")
     a, b = read_linear(path_a), read_linear(path_b)
     diff, de = compare_images(a, b, (str(path_a), str(path_b)))
+    from pbrmodels.convergence import noise_test
+
+    noise = noise_test(a, b, read_stderr(path_a), read_stderr(path_b))
+    if noise is not None:
+        diff = replace(diff, noise=asdict(noise))
     if out is not None:
         write_png(out, false_colour(de, vmax), linear=False)
     return diff

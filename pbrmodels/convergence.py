@@ -306,30 +306,38 @@ def check_max_spp(value: int | None, option: str = "--max-spp") -> int | None:
 class NoiseTest:
     """Whether the difference of two renders is explained by their noise.
 
-    ``chi2`` is the mean over pixel channels of (a − b)² / (SE_a² + SE_b²):
-    about 1 when the two images estimate the same converged image; ``noise_rmse``
-    the RMSE the noise alone gives, sqrt(mean(SE_a² + SE_b²)).
+    ``ratio`` is mean((a − b)²) / mean(SE_a² + SE_b²) over the finite pixel
+    channels: about 1 when both images estimate the same converged image,
+    larger when they differ by more than their noise; ``noise_rmse`` is the
+    RMSE the noise alone gives, sqrt(mean(SE_a² + SE_b²)); ``pixels`` the
+    pixels compared.
     """
 
-    chi2: float
+    ratio: float
     noise_rmse: float
-    count: int
+    pixels: int
     within_noise: bool
 
     def summary(self) -> str:
         verdict = ("the difference is within the noise" if self.within_noise
                    else "the difference is larger than the noise")
-        return (f"{verdict}: mean (a-b)^2/(SE_a^2+SE_b^2) = {self.chi2:.3g} over {self.count} pixel channels "
-                f"(about 1 if only noise), noise alone gives RMSE {self.noise_rmse:.4g}")
+        return (f"{verdict}: MSE / noise MSE = {self.ratio:.3g} (about 1 if only noise), "
+                f"noise alone gives RMSE {self.noise_rmse:.4g}")
 
 
 def noise_test(a: np.ndarray, b: np.ndarray, stderr_a: np.ndarray | None,
                stderr_b: np.ndarray | None) -> NoiseTest | None:
     """:class:`NoiseTest` of images ``a``, ``b`` (H, W, 3) given the standard
     errors of either or both (a missing one counts as exact); ``None`` when
-    neither has one. The difference is within the noise when the χ² per pixel
-    channel is below 1 + 3·sqrt(2/n), three standard deviations of a χ²
-    mean over n independent channels.
+    neither has one.
+
+    The statistic is a ratio of means, not a mean of per-pixel ratios: each
+    per-pixel variance estimate has only K − 1 degrees of freedom (K passes),
+    and dividing by a noisy estimate biases a mean of ratios upwards (by
+    (K − 1)/(K − 3), 1.4 for 8 passes). The difference is within the noise
+    when the ratio is below 1 + 3·sqrt(2/n) for n pixels, three standard
+    deviations of a χ² mean (pixels rather than channels: the channels'
+    noise is correlated).
 
     Examples
     --------
@@ -346,10 +354,11 @@ def noise_test(a: np.ndarray, b: np.ndarray, stderr_a: np.ndarray | None,
     for se in (stderr_a, stderr_b):
         if se is not None:
             var = var + np.square(np.asarray(se, dtype=np.float64)[..., :3])
-    ok = np.isfinite(a) & np.isfinite(b) & np.isfinite(var) & (var > 0)
-    n = int(ok.sum())
-    if n == 0:
+    ok = (np.isfinite(a) & np.isfinite(b) & np.isfinite(var)).all(axis=-1)
+    pixels = int(ok.sum())
+    noise_mse = float(np.mean(var[ok])) if pixels else 0.0
+    if noise_mse <= 0.0:
         return None
-    chi2 = float(np.mean(np.square(a[ok] - b[ok]) / var[ok]))
-    return NoiseTest(chi2=chi2, noise_rmse=float(np.sqrt(np.mean(var[ok]))), count=n,
-                     within_noise=chi2 <= 1.0 + 3.0 * math.sqrt(2.0 / n))
+    ratio = float(np.mean(np.square(a[ok] - b[ok]))) / noise_mse
+    return NoiseTest(ratio=ratio, noise_rmse=math.sqrt(noise_mse), pixels=pixels,
+                     within_noise=ratio <= 1.0 + 3.0 * math.sqrt(2.0 / pixels))
