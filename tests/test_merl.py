@@ -202,3 +202,232 @@ def test02_tabulate_marks_the_horizon_and_keeps_eval(merl_files, llvm):
     si.wi = mi.Vector3f(wi[pick].T.astype(np.float32))
     value = np.asarray(mi.load_dict(bsdf).eval(mi.BSDFContext(), si, mi.Vector3f(wo[pick].T.astype(np.float32))))
     np.testing.assert_allclose(data.f.reshape(-1, 3)[pick], value.T / wo[pick, 2:], rtol=1e-5)
+
+
+# ---------------------------------------------------------------- the plugin
+
+
+def merl(path, **extra) -> dict:
+    return {"type": "merl", "filename": str(path), **extra}
+
+
+def upper_pairs(count, seed, max_theta_deg=90.0):
+    """Direction pairs uniform on the upper hemisphere, both within ``max_theta_deg`` of the normal."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(2):
+        v = rng.standard_normal((count * 3, 3))
+        v[:, 2] = np.abs(v[:, 2])
+        v /= np.linalg.norm(v, axis=1, keepdims=True)
+        out.append(v)
+    wi, wo = out
+    keep = np.minimum(wi[:, 2], wo[:, 2]) > math.cos(math.radians(max_theta_deg))
+    return wi[keep][:count].astype(np.float32), wo[keep][:count].astype(np.float32)
+
+
+def test03_create(variant, merl_files):
+    import mitsuba as mi
+
+    path = merl_files["conductor"][0]
+    bsdf = mi.load_dict(merl(path))
+    assert isinstance(bsdf, mi.BSDF)
+    assert bsdf.flags() == int(mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide)
+    assert "interpolation='nearest'" in str(bsdf) and str(path) in str(bsdf)
+    assert "interpolation='linear'" in str(mi.load_dict(merl(path, interpolation="linear")))
+
+
+def test03_xml_filename_resolves_beside_the_scene(llvm, merl_files, tmp_path, monkeypatch):
+    import shutil
+
+    import mitsuba as mi
+    from helpers import bsdf_eval_pdf
+
+    shutil.copy(merl_files["plastic"][0], tmp_path / "paint.binary")
+    scene_file = tmp_path / "scene.xml"
+    scene_file.write_text('<scene version="3.0.0"><shape type="sphere">'
+                          '<bsdf type="merl"><string name="filename" value="paint.binary"/>'
+                          '<string name="interpolation" value="linear"/></bsdf></shape></scene>')
+    monkeypatch.chdir(tmp_path.parent)  # not the scene's folder
+    bsdf = mi.load_file(str(scene_file)).shapes()[0].bsdf()
+    wi, wo = upper_pairs(500, 7)
+    expected = bsdf_eval_pdf(mi.load_dict(merl(merl_files["plastic"][0], interpolation="linear")), wi, wo)
+    got = bsdf_eval_pdf(bsdf, wi, wo)
+    np.testing.assert_array_equal(got[0], expected[0])
+    np.testing.assert_array_equal(got[1], expected[1])
+
+
+@pytest.mark.parametrize("case,message", [
+    ("missing", "no such file"), ("folder", "is a folder"), ("truncated", "is truncated"),
+    ("header", "wrong header"), ("nan", "every value is NaN"), ("no_valid", "has no valid bin"),
+])
+def test03_bad_files_fail_at_load_dict(llvm, tmp_path, case, message):
+    import mitsuba as mi
+
+    path = tmp_path / "bad.binary"
+    n = 3 * measured.MERL_BINS
+    if case == "folder":
+        path.mkdir()
+    elif case == "truncated":
+        _write_raw(path, cut=1000)
+    elif case == "header":
+        _write_raw(path, header=(90, 90, 90))
+    elif case == "nan":
+        _write_raw(path, values=np.full(n, np.nan))
+    elif case == "no_valid":
+        _write_raw(path, values=-np.ones(n))
+    with pytest.raises(RuntimeError, match=message) as error:
+        mi.load_dict(merl(path))
+    assert f"MERL file '{path}'" in str(error.value)
+
+
+@pytest.mark.parametrize("params,message", [
+    ({}, "parameter 'filename'"),
+    ({"filename": "x.binary", "interpolation": "cubic"}, "'interpolation' = 'cubic' must be one of"),
+])
+def test03_bad_parameters(llvm, params, message):
+    import mitsuba as mi
+
+    with pytest.raises(RuntimeError, match=message):
+        mi.load_dict({"type": "merl", **params})
+
+
+def test03_spectral_variants_are_refused(merl_files):
+    import mitsuba as mi
+
+    import pbrmodels
+
+    previous = mi.variant()
+    pbrmodels.set_variant("scalar_spectral")
+    try:
+        with pytest.raises(RuntimeError, match="use an RGB variant"):
+            mi.load_dict(merl(merl_files["conductor"][0]))
+    finally:
+        pbrmodels.set_variant(previous or "llvm_ad_rgb")
+
+
+# ---------------------------------------------------------------- test04: eval
+
+
+def test04_nearest_eval_is_the_published_lookup(variant, merl_files):
+    """eval / cos θo is the table value at measured.merl_index, in scalar and JIT variants."""
+    import mitsuba as mi
+    from helpers import bsdf_eval_pdf
+
+    _, data, _ = merl_files["conductor"]
+    count = 300 if variant.startswith("scalar") else 20_000
+    wi, wo = upper_pairs(count, 8)
+    value, _ = bsdf_eval_pdf(mi.load_dict(merl(merl_files["conductor"][0])), wi, wo)
+    theta_h, _, theta_d, phi_d = measured.half_diff_from_directions(wi, wo)
+    index = measured.merl_index(theta_h, theta_d, phi_d)
+    expected = data.table().reshape(-1, 3)[index] * wo[:, 2:]
+    valid = data.valid.reshape(-1)[index]
+    same = np.all(np.abs(value - expected) <= 1e-5 * np.abs(expected) + 1e-7, axis=1)
+    # float32 direction arithmetic may land a pair in the neighbouring bin right at an edge
+    assert np.mean(same[valid]) > 0.999
+    assert np.all(value[~valid] >= 0) and np.all(np.isfinite(value))
+
+
+def test04_linear_eval_at_bin_centres_is_the_table(llvm, merl_files):
+    import mitsuba as mi
+    from helpers import bsdf_eval_pdf
+
+    _, data, _ = merl_files["conductor"]
+    theta_h, theta_d, phi_d = (a.reshape(-1) for a in measured.bin_centres())
+    pick = np.random.default_rng(9).choice(np.flatnonzero(data.valid.reshape(-1)), 5000)
+    wi, wo = measured.directions_from_half_diff(theta_h[pick], theta_d[pick], phi_d[pick], 0.3)
+    value, _ = bsdf_eval_pdf(mi.load_dict(merl(merl_files["conductor"][0], interpolation="linear")), wi, wo)
+    np.testing.assert_allclose(value / wo[:, 2:], data.f.reshape(-1, 3)[pick], rtol=2e-3, atol=1e-6)
+
+
+#: Quantization error of a MERL table: Σ|f_merl − f| cos θi cos θo / Σ f cos θi cos θo over
+#: random pairs with θi, θo < 80°. Measured (benchmarks/merl.py): nearest 0.029 (conductor)
+#: and 0.017 (plastic); linear 0.0011 for both.
+QUANTIZATION = {"nearest": 0.04, "linear": 0.003}
+
+
+@pytest.mark.parametrize("interpolation", ["nearest", "linear"])
+@pytest.mark.parametrize("name", ["conductor", "plastic"])
+def test04_eval_matches_the_analytic_bsdf(llvm, merl_files, name, interpolation):
+    import mitsuba as mi
+    from helpers import bsdf_eval_pdf
+
+    path, _, analytic = merl_files[name]
+    wi, wo = upper_pairs(20_000, 10, max_theta_deg=80.0)
+    got, _ = bsdf_eval_pdf(mi.load_dict(merl(path, interpolation=interpolation)), wi, wo)
+    want, _ = bsdf_eval_pdf(mi.load_dict(analytic), wi, wo)
+    error = measured_error(got, want, wi)
+    assert error < QUANTIZATION[interpolation], error
+    # and the error is a quantization error: linear is far better than nearest
+    if interpolation == "linear":
+        nearest, _ = bsdf_eval_pdf(mi.load_dict(merl(path)), wi, wo)
+        assert error < 0.2 * measured_error(nearest, want, wi)
+
+
+def measured_error(got, want, wi):
+    """Σ|Δ(f cos θo)| cos θi / Σ f cos θo cos θi."""
+    return float(np.sum(np.abs(got - want) * wi[:, 2:]) / np.sum(want * wi[:, 2:]))
+
+
+# ---------------------------------------------------------------- test05: sampling
+
+
+@pytest.mark.parametrize("name,theta_deg", [("conductor", 0.0), ("conductor", 45.0), ("conductor", 80.0),
+                                            ("plastic", 45.0)])
+def test05_chi2(llvm, merl_files, name, theta_deg):
+    from pbrmodels.validation import chi2_test
+
+    test, passed, _ = chi2_test(merl(merl_files[name][0]), theta_deg)
+    assert passed, test.messages
+
+
+@pytest.mark.parametrize("name", ["conductor", "plastic"])
+def test05_sample_weight_is_eval_over_pdf(llvm, merl_files, name):
+    from pbrmodels.validation import check_eval_pdf, check_sample_weight
+
+    for check in (check_sample_weight, check_eval_pdf):
+        result = check(merl(merl_files[name][0], interpolation="linear"), count=20_000)
+        assert result.passed, result.message
+
+
+def test05_sample_in_scalar_matches_llvm(merl_files):
+    """The same variates give the same direction, weight and pdf in scalar_rgb and llvm_ad_rgb."""
+    import mitsuba as mi
+    from conftest import use_variant
+    from helpers import bsdf_sample
+
+    rng = np.random.default_rng(11)
+    wi, _ = upper_pairs(40, 12)
+    s1, s2 = rng.random(40).astype(np.float32), rng.random((40, 2)).astype(np.float32)
+    use_variant("llvm_ad_rgb")
+    wo, weight, pdf = bsdf_sample(mi.load_dict(merl(merl_files["plastic"][0])), wi, s1, s2)
+    jit = np.column_stack([wo, weight, pdf])
+    use_variant("scalar_rgb")
+    try:
+        bsdf = mi.load_dict(merl(merl_files["plastic"][0]))
+        rows = []
+        for a, u, uv in zip(wi, s1, s2):
+            si = mi.SurfaceInteraction3f()
+            si.wi = mi.Vector3f(*map(float, a))
+            bs, w = bsdf.sample(mi.BSDFContext(), si, float(u), mi.Point2f(*map(float, uv)))
+            rows.append([*bs.wo, *w, bs.pdf])
+    finally:
+        use_variant("llvm_ad_rgb")
+    np.testing.assert_allclose(np.asarray(rows, np.float64), jit, rtol=2e-4, atol=1e-5)
+
+
+# ---------------------------------------------------------------- test06: a render
+
+
+@pytest.mark.parametrize("name", ["conductor", "plastic"])
+def test06_preview_render_matches_the_analytic_one(llvm, merl_files, name):
+    """Mean ΔE2000 < 1 between the material preview of the MERL table and of the BSDF it came from
+    (64×48, 64 spp, the same seed; two analytic renders with different seeds differ by ~1.6)."""
+    import mitsuba as mi
+
+    from pbrmodels import compare, scenes
+
+    path, _, analytic = merl_files[name]
+    images = [np.asarray(mi.render(mi.load_dict(scenes.material_preview(b, (64, 48))), spp=64, seed=0))
+              for b in (analytic, merl(path))]
+    delta_e = compare.delta_E_2000(*images)
+    assert np.isfinite(images[1]).all() and delta_e.mean() < 1.0, delta_e.mean()
