@@ -2,7 +2,9 @@
 
 Every error names the plugin, the parameter, the value given and the
 allowed range, so that a typo in a scene file is found from the message
-alone.
+alone. The same ranges hold after ``mi.traverse(bsdf)`` and
+``params.update()``: an out-of-range value raises :class:`ParameterError`
+from ``update()`` (:func:`check_updated`); nothing is clamped silently.
 """
 
 from __future__ import annotations
@@ -123,26 +125,98 @@ def texture(props, plugin: str, name: str, default: float, *, unbounded: bool = 
     return tex
 
 
-def _upper_values(tex) -> np.ndarray | None:
-    samples = texture_samples(tex)
-    if samples is not None:
-        return samples
-    try:
-        return np.array([float(tex.max())])
-    except Exception:  # noqa: BLE001 - a texture without max(): no warning possible
-        return None
+def texture_rgb(tex) -> np.ndarray | None:
+    """The linear sRGB a spatially constant texture stands for: its value in
+    RGB variants; in spectral variants its spectrum (sampled every 5 nm)
+    projected back to sRGB under D65 (``mi.spectrum_list_to_srgb``), which
+    returns the RGB a user gave to within ~1e-3, where the spectrum itself
+    can exceed that RGB's channels after upsampling. For a spatially varying
+    texture, ``[max()]``; ``None`` when that cannot be had either."""
+    import drjit as dr
+    import mitsuba as mi
+
+    if tex.is_spatially_varying():
+        try:
+            return np.array([float(tex.max())])
+        except Exception:  # noqa: BLE001 - a texture without max(): nothing to check
+            return None
+    if not mi.is_spectral:
+        return texture_samples(tex)
+    width = dr.size_v(mi.UnpolarizedSpectrum)
+    lam = np.linspace(360.0, 830.0, 96)  # a multiple of every spectral width (1, 4)
+    values = []
+    for row in lam.reshape(-1, width):
+        si = mi.SurfaceInteraction3f() if not dr.is_jit_v(mi.Float) else dr.zeros(mi.SurfaceInteraction3f, 1)
+        si.wavelengths = mi.UnpolarizedSpectrum(*map(float, row))
+        values.extend(np.asarray(tex.eval(si), dtype=np.float64).reshape(-1)[:width])
+    return np.asarray(mi.spectrum_list_to_srgb(list(map(float, lam)), list(map(float, values)),
+                                               bounded=False, d65=True), dtype=np.float64).reshape(-1)
+
+
+#: (plugin, kd + ks rounded) already warned about in this process: each is warned once.
+_WARNED: set = set()
 
 
 def warn_energy_gain(plugin: str, kd, ks) -> None:
-    """Log a warning when kd + ks > 1 in any channel (or at any wavelength,
-    in spectral variants): the model then reflects more than it receives."""
-    a, b = _upper_values(kd), _upper_values(ks)
+    """Log a warning, once per process for each plugin and value, when
+    kd + ks > 1 in some channel of the values the user gave (in spectral
+    variants, the RGB the textures stand for, not their upsampled spectra,
+    which overshoot: an RGB pair summing to exactly 1 reaches 1.10 at some
+    wavelengths): the model then reflects more than it receives."""
+    a, b = texture_rgb(kd), texture_rgb(ks)
     if a is None or b is None:
         return
     if a.size != b.size:  # a constant against a varying texture: compare maxima
         a, b = a.max(keepdims=True), b.max(keepdims=True)
     total = a + b
-    if np.any(total > 1.0 + 1e-6):
-        where = _fmt(total) if total.size <= 3 else f"up to {total.max():g} (at {_CHECK_WAVELENGTHS[total.argmax()]:.0f} nm)"
+    tolerance = 5e-3 if _is_spectral() else 1e-6  # the spectral round trip's accuracy
+    if np.any(total > 1.0 + tolerance):
+        shown = "[" + ", ".join(f"{v:.3g}" for v in total) + "]" if total.size > 1 else f"{total[0]:.3g}"
+        if (plugin, shown) in _WARNED:
+            return
+        _WARNED.add((plugin, shown))
         log.warning("%s: kd + ks = %s exceeds 1 in some channel: the material reflects more energy "
-                    "than it receives", plugin, where)
+                    "than it receives", plugin, shown)
+
+
+def _is_spectral() -> bool:
+    import mitsuba as mi
+
+    return bool(mi.is_spectral)
+
+
+# ---------------------------------------------------------------- after params.update()
+
+def check_updated(plugin: str, name: str, value, *, low: float = 0.0, low_open: bool = False,
+                  high: float = math.inf) -> None:
+    """Check a shape parameter after ``mi.traverse(bsdf)`` / ``params.update()``.
+
+    The plugins check their parameters when they are built (:func:`scalar`);
+    an optimisation loop that writes ``params["n"] = ...`` bypasses that, so
+    each plugin's ``parameters_changed`` calls this for the keys updated.
+    The choice made here: a value outside the allowed range is an error
+    raised by ``update()`` (:class:`ParameterError`, naming the parameter,
+    the value and the range), never a silent clamp and never NaN later in
+    ``eval``. Reading the value synchronises the JIT once per update.
+    """
+    import drjit as dr
+
+    values = np.asarray(dr.detach(value) if dr.is_array_v(value) else value, dtype=np.float64).reshape(-1)
+    ok = np.all(np.isfinite(values)) and np.all(values > low if low_open else values >= low) and np.all(values <= high)
+    if not ok:
+        lo = f"({low:g}" if low_open else f"[{low:g}"
+        hi = "∞)" if math.isinf(high) else f"{high:g}]"
+        raise ParameterError(f"{plugin}: parameter {name!r} = {_fmt(values)} set through params.update() is "
+                             f"outside the allowed range {lo}, {hi}; set a value in range (an optimiser can "
+                             "reparametrize, e.g. n = exp(u), or clamp its step)")
+
+
+def check_updated_texture(plugin: str, name: str, tex, high: float = 1.0) -> None:
+    """:func:`check_updated` for a colour / texture parameter (kd, ks, ...):
+    every value finite, ≥ 0 and ≤ ``high`` (constant textures only)."""
+    samples = texture_samples(tex)
+    if samples is not None:
+        values = np.asarray(samples, dtype=np.float64).reshape(-1)
+        if not (np.all(np.isfinite(values)) and np.all(values >= 0.0) and np.all(values <= high)):
+            raise ParameterError(f"{plugin}: parameter {name!r} = {_fmt(values)} set through params.update() is "
+                                 f"outside the allowed range {_interval(high)} (every channel, finite)")

@@ -33,3 +33,11 @@ def llvm():
 @pytest.fixture
 def scalar():
     return use_variant("scalar_rgb")
+
+
+@pytest.fixture(autouse=True)
+def _fresh_energy_warnings():
+    """The plugins warn once per process about each kd + ks > 1; every test starts afresh."""
+    from pbrmodels.plugins import params
+
+    params._WARNED.clear()

@@ -105,6 +105,14 @@ def test_spectral_validation_checks_values_not_coefficients(v, caplog):
     assert not caplog.records
     with caplog.at_level("WARNING", logger="pbrmodels"):
         mi.load_dict({"type": "phong", "kd": [0.02, 0.9, 0.05], "ks": 0.5})
-    assert any("exceeds 1" in r.message and "nm" in r.message for r in caplog.records)
+    # about the RGB given (0.52, 1.4, 0.55), not the upsampled spectrum's peak
+    assert [r.message.count("exceeds 1") for r in caplog.records] == [1]
+    assert "[0.52, 1.4, 0.55]" in caplog.records[0].message
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="pbrmodels"):  # an RGB pair summing to exactly 1: no warning
+        mi.load_dict({"type": "phong", "kd": {"type": "rgb", "value": [0.5, 0.3, 0.2]},
+                      "ks": {"type": "rgb", "value": [0.5, 0.7, 0.8]}})
+        mi.load_dict({"type": "phong", "kd": [0.02, 0.9, 0.05], "ks": 0.5})  # warned once already
+    assert not caplog.records
     with pytest.raises(Exception, match=r"'ks'.*outside the allowed range \[0, 1\]"):
         mi.load_dict({"type": "blinnphong", "ks": [0.2, 1.3, 0.2]})

@@ -19,7 +19,7 @@ import drjit as dr
 import mitsuba as mi
 
 from pbrmodels.plugins import physics
-from pbrmodels.plugins.params import texture, warn_energy_gain
+from pbrmodels.plugins.params import check_updated, check_updated_texture, texture, warn_energy_gain
 
 
 class EmpiricalBSDF:
@@ -146,8 +146,24 @@ class EmpiricalBSDF:
         callback.put("ka", self.m_ka, mi.ParamFlags.NonDifferentiable)
         callback.put("emission", self.m_emission, mi.ParamFlags.NonDifferentiable)
 
+    #: shape parameters checked after ``params.update()``: key -> (attribute, keyword arguments of
+    #: :func:`~pbrmodels.plugins.params.check_updated`), the same range as the constructor's
+    SHAPE_RANGES: dict = {}
+
+    def check_parameters(self, keys):
+        """Raise :class:`~pbrmodels.plugins.params.ParameterError` from
+        ``params.update()`` when an updated parameter left its range (see
+        :func:`pbrmodels.plugins.params.check_updated`); subclasses call it
+        first in ``parameters_changed``. ``keys`` empty (the constructor): nothing to do."""
+        for key in keys or ():
+            if key in ("kd", "ks", "ka") and self._attribute_texture(key) is not None:
+                check_updated_texture(self.name, key, self._attribute_texture(key), high=1.0)
+            elif key in self.SHAPE_RANGES:
+                attribute, bounds = self.SHAPE_RANGES[key]
+                check_updated(self.name, key, getattr(self, attribute), **bounds)
+
     def parameters_changed(self, keys):
-        pass
+        self.check_parameters(keys)
 
     def to_string(self):
         return f"{type(self).__name__}[kd={self.m_kd}, ks={self.m_ks}]"

@@ -53,6 +53,7 @@ class BlinnPhong(EmpiricalBSDF):
     """
 
     name = "blinnphong"
+    SHAPE_RANGES = {"n": ("m_n", {"low": 0.0})}
 
     def __init__(self, props):
         EmpiricalBSDF.__init__(self, props)
@@ -60,6 +61,7 @@ class BlinnPhong(EmpiricalBSDF):
         self.parameters_changed([])
 
     def parameters_changed(self, keys):
+        self.check_parameters(keys)  # out of range after params.update(): an error, never NaN
         # The normalization is a closed form in n, evaluated where it is used
         # so that differentiable renders see its dependence on n.
         if dr.is_jit_v(mi.Float):

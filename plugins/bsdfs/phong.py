@@ -58,6 +58,7 @@ class Phong(EmpiricalBSDF):
     """
 
     name = "phong"
+    SHAPE_RANGES = {"n": ("m_n", {"low": 0.0})}
 
     def __init__(self, props):
         self.fresnel_weighted = "eta" in props
@@ -79,6 +80,7 @@ class Phong(EmpiricalBSDF):
         return not self.fresnel_weighted
 
     def parameters_changed(self, keys):
+        self.check_parameters(keys)  # out of range after params.update(): an error, never NaN
         # The normalization is a closed form in n, evaluated where it is used
         # so that differentiable renders see its dependence on n.
         if dr.is_jit_v(mi.Float):

@@ -83,7 +83,10 @@ class TorranceSparrow(EmpiricalBSDF):
         self.m_fresnel = FresnelTerm.from_props(props, self.name)
         self.parameters_changed([])
 
+    SHAPE_RANGES = {"m": ("m_m", {"low": 0.0, "low_open": True})}
+
     def parameters_changed(self, keys):
+        self.check_parameters(keys)  # out of range after params.update(): an error, never NaN
         if dr.is_jit_v(mi.Float):
             dr.make_opaque(self.m_m)
         self.m_fresnel.parameters_changed()
