@@ -1,0 +1,202 @@
+"""Renders in passes (pbrmodels.convergence, render_converged): the pass plan,
+the sums, the error estimate against a known answer, the three stopping
+rules, the EXR layers and header, compare against the noise, the report's
+per-scene targets, and the options' one-line errors."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pbrmodels import cli
+from pbrmodels.compare import compare_files
+from pbrmodels.convergence import (PassPlan, PassSums, StoppingRule, noise_test, pass_seed, pass_spp_for,
+                                   relative_error)
+from pbrmodels.errors import UserError
+from pbrmodels.exr import read_exr
+from pbrmodels.render import render_converged
+from pbrmodels.scene_library import DATA_SCENES
+
+WHITEOUT = DATA_SCENES / "whiteout.xml"
+CORNELL = DATA_SCENES / "cornell_box.xml"
+TINY = {"resx": 24, "resy": 16}
+
+#: The estimated relative error agrees with the true one within this factor (see test03).
+AGREEMENT = 1.3
+
+
+def true_error(image: np.ndarray, truth: float = 1.0) -> float:
+    """The relative RMS error against the known converged value, the statistic of relative_error."""
+    return math.sqrt(np.mean(np.square(image[..., :3].astype(np.float64) - truth) / (truth ** 2 + 1e-2)))
+
+
+# ---------------------------------------------------------------- test01: the plan
+
+def test01_plan_is_lazy_bounded_and_seeded():
+    plan = PassPlan(seed=3, pass_spp=5, max_spp=12)
+    passes = list(plan.passes())
+    assert [p.spp for p in passes] == [5, 5, 2] and plan.count == 3
+    assert [p.seed for p in passes] == [pass_seed(3, k) for k in range(3)] and passes[0].seed == 3
+    assert len({p.seed for p in passes}) == 3
+    huge = PassPlan(seed=0, pass_spp=1, max_spp=1 << 40).passes()  # lazy: nothing is built up front
+    assert next(huge).index == 0 and next(huge).index == 1
+    assert pass_spp_for(64, 256 * 256) == 8 and pass_spp_for(3, 10) == 1
+    with pytest.raises(UserError, match="max_spp must be a positive integer"):
+        PassPlan(seed=0, pass_spp=1, max_spp=0)
+
+
+# ---------------------------------------------------------------- test02: the sums
+
+def test02_sums_give_the_mean_and_its_standard_error():
+    rng = np.random.default_rng(0)
+    sizes = [3, 5, 2, 7, 4, 6]
+    samples = [rng.exponential(2.0, size=(s, 4, 5, 3)) for s in sizes]
+    sums = PassSums()
+    for s in samples:
+        sums.add(s.mean(axis=0), len(s))
+    everything = np.concatenate(samples)
+    assert sums.spp == len(everything) and sums.passes == len(sizes)
+    assert np.allclose(sums.mean, everything.mean(axis=0))
+    # Σ s_k (X_k − μ)² / (K − 1) / S, written out
+    means = np.stack([s.mean(axis=0) for s in samples])
+    weights = np.array(sizes, dtype=float)[:, None, None, None]
+    expected = np.sqrt((weights * (means - sums.mean) ** 2).sum(axis=0) / (len(sizes) - 1) / sums.spp)
+    assert np.allclose(sums.stderr, expected)
+    one = PassSums()
+    one.add(means[0], 3)
+    assert one.stderr is None and math.isnan(one.error())
+
+
+def test02b_fireflies_cannot_hide_in_the_statistic():
+    mean = np.ones((100, 100, 3))
+    se = np.full_like(mean, 0.001)
+    clean = relative_error(mean, se)
+    se[:3, 0] = 1.0  # three fireflies in 10^4 pixels
+    # They dominate the relative RMS error; the mean and median of |SE/μ| barely move.
+    assert relative_error(mean, se) > 10 * clean
+    assert np.median(se / mean) == 0.001 and np.mean(se / mean) < 1.5 * 0.001 + 3e-4
+    dark = np.zeros_like(mean)  # a black image with a tiny error: no division by zero
+    assert relative_error(dark, np.full_like(mean, 1e-3)) == pytest.approx(1e-2)
+
+
+# ---------------------------------------------------------------- test03: a known answer
+
+@pytest.mark.parametrize("spp", [64, 256])
+def test03_estimated_error_agrees_with_the_true_error(llvm, spp):
+    # White-out: albedo-1 snow under a sky of radiance 1, unlimited depth: every pixel is exactly 1.
+    # With 8 passes the per-pixel variance has 7 degrees of freedom, but the image statistic
+    # averages 24 × 16 × 3 of them: over seeds 0-19 the ratio was 0.95-1.09 at 64 and 256 spp; we allow 1.3.
+    r = render_converged(WHITEOUT, parameters=TINY, spp=spp, seed=11)
+    assert r.metadata["passes"] == 8 and r.metadata["spp"] == spp
+    estimated, true = r.metadata["error"], true_error(r.image)
+    assert 1 / AGREEMENT < estimated / true < AGREEMENT
+    assert r.stderr.shape == r.image.shape and np.all(r.stderr >= 0)
+
+
+# ---------------------------------------------------------------- test04: stopping
+
+def test04_stops_at_the_target_error(llvm):
+    r = render_converged(WHITEOUT, parameters=TINY, target_error=0.02, max_spp=4096, pass_spp=8, seed=2)
+    md = r.metadata
+    assert md["stopped"] == "target_error" and md["target_reached"] and md["error"] <= 0.02
+    assert 4 <= md["passes"] < 512 and md["spp"] == 8 * md["passes"]
+    # One pass fewer had not reached it (the rule stops at the first pass that does).
+    fewer = render_converged(WHITEOUT, parameters=TINY, spp=8 * (md["passes"] - 1), pass_spp=8, seed=2)
+    assert md["passes"] == 4 or fewer.metadata["error"] > 0.02
+    assert true_error(r.image) < 0.02 * AGREEMENT
+
+
+def test05_stops_at_max_spp(llvm):
+    r = render_converged(WHITEOUT, parameters=TINY, target_error=1e-5, max_spp=40, pass_spp=8)
+    md = r.metadata
+    assert md["stopped"] == "max_spp" and md["spp"] == 40 and md["passes"] == 5
+    assert md["target_reached"] is False and md["error"] > 1e-5
+    fixed = render_converged(WHITEOUT, parameters=TINY, spp=64, max_spp=16)
+    assert fixed.metadata["spp"] == 16 and fixed.metadata["stopped"] == "max_spp"
+
+
+def test06_stops_at_max_time(llvm):
+    r = render_converged(WHITEOUT, parameters=TINY, target_error=1e-5, max_spp=1 << 20, pass_spp=4,
+                         max_time=1e-6)
+    md = r.metadata
+    assert md["stopped"] == "max_time" and md["passes"] == 1 and md["spp"] == 4
+    assert md["target_reached"] is False and r.stderr is None and md["error"] is None
+    assert StoppingRule(max_time=5.0).reason(PassSums(), 5.0) == "max_time"
+
+
+# ---------------------------------------------------------------- test07: EXR and compare
+
+def run(capsys, *argv):
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test07_exr_carries_the_error_and_compare_uses_it(llvm, tmp_path, capsys):
+    common = ["render", "whiteout", "--resolution", 24, 16]
+    assert run(capsys, *common, "--target-error", 0.03, "--max-spp", 1024, "--out", tmp_path / "a.exr")[0] == 0
+    assert run(capsys, *common, "--spp", 64, "--seed", 5, "--out", tmp_path / "b.exr")[0] == 0
+    assert run(capsys, *common, "--spp", 64, "--seed", 5, "-D", "albedo=0.8", "--out", tmp_path / "c.exr")[0] == 0
+    image, layers, meta = read_exr(tmp_path / "a.exr")
+    assert layers["stderr"].shape == (16, 24, 3) and meta["target_reached"] is True
+    assert meta["error"] <= 0.03 and meta["passes"] >= 4 and meta["target_error"] == 0.03
+    assert {"spp", "passes", "error", "error_statistic", "stopped"} <= set(meta)
+    assert relative_error(image, layers["stderr"]) == pytest.approx(meta["error"], rel=1e-4)
+    same = compare_files(tmp_path / "a.exr", tmp_path / "b.exr")
+    other = compare_files(tmp_path / "a.exr", tmp_path / "c.exr")
+    assert same.noise["within_noise"] and not other.noise["within_noise"]
+    code, out, _ = run(capsys, "compare", tmp_path / "a.exr", tmp_path / "b.exr")
+    assert code == 0 and "within the noise" in out
+    assert noise_test(image, image, None, None) is None
+
+
+# ---------------------------------------------------------------- test08: the report's targets
+
+def test08_report_uses_the_manifests_target_errors(llvm, tmp_path):
+    from pbrmodels.report import build_report
+    from pbrmodels.scene_library import discover
+
+    folder = tmp_path / "scenes"
+    folder.mkdir()
+    (folder / "snow.json").write_text(json.dumps({
+        "title": "Snow", "description": "White-out.", "scene": str(WHITEOUT),
+        "spp": {"preview": 2048, "final": 4096}, "target_error": {"preview": 0.05},
+        "parameters": {"preview": TINY, "final": TINY},
+        "renders": [{"label": "sky", "integrator": {"type": "path", "max_depth": -1}},
+                    {"label": "fixed", "integrator": {"type": "path", "max_depth": -1},
+                     "spp": {"preview": 16}, "target_error": {}}]}))
+    manifests = discover([folder])
+    index = build_report(tmp_path / "out", manifests=manifests, previews=False, fits=False, progress=None)
+    data = json.loads((tmp_path / "out" / "report.json").read_text())
+    renders = {r["label"]: r["metadata"] for r in data["renders"]}
+    assert renders["sky"]["target_reached"] and renders["sky"]["error"] <= 0.05
+    assert renders["sky"]["spp"] < 2048 and renders["sky"]["stopped"] == "target_error"
+    assert renders["fixed"]["target_error"] == 0.05  # an empty render-level object keeps the manifest's
+    assert "error" in index.read_text() and "(target 0.05)" in index.read_text()
+    assert set(read_exr(tmp_path / "out" / "scenes" / "snow" / "sky.exr")[1]) == {"stderr"}
+
+
+# ---------------------------------------------------------------- test09: bad options
+
+@pytest.mark.parametrize("argv, message", [
+    (["render", "whiteout", "--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"], "give one of them"),
+    (["render", "whiteout", "--workers", "0"], "--workers must be a positive"),
+    (["render", "whiteout", "--target-error", "0"], "between 0 and 1"),
+    (["render", "whiteout", "--target-error", "1"], "between 0 and 1"),
+    (["render", "whiteout", "--target-error", "-0.5"], "between 0 and 1"),
+    (["render", "whiteout", "--target-error", "0.1", "--spp", "4"], "give one"),
+    (["render", "whiteout", "--max-spp", "0"], "--max-spp must be a positive"),
+    (["render", "whiteout", "--max-time", "-1"], "--max-time must be a positive"),
+    (["render", "--target-error", "0.1"], "needs a SCENE"),
+    (["report", "--workers", "0"], "--workers must be a positive"),
+    (["report", "--target-error", "2"], "between 0 and 1"),
+    (["fit-sweep", "--config", "quick", "--out", "x", "--workers", "1", "--scheduler", "h:1"], "give one of them"),
+])
+def test09_bad_options_fail_in_one_line(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
