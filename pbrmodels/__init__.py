@@ -42,6 +42,10 @@ Fitting [:mod:`pbrmodels.fits`]
 Scenes and rendering [:mod:`pbrmodels.scenes`, :mod:`pbrmodels.render`, :mod:`pbrmodels.preview`]
     :func:`material_preview`, :data:`PREVIEW_MATERIALS`,
     :func:`render_scene`, :func:`load_scene`, :func:`render_previews`.
+Validation [:mod:`pbrmodels.validation`]
+    :func:`validate` (every check on any BSDF, one of ours, a Mitsuba
+    built-in or the user's own plugin, into a report); the subpackage
+    ``pbrmodels.validation`` has each check as a function.
 Geometry [:mod:`pbrmodels.lowpoly`, :mod:`pbrmodels.normals`]
     :func:`uv_sphere`, :func:`vertex_normals`, :func:`to_mitsuba_mesh`.
 Comparing images [:mod:`pbrmodels.compare`]
@@ -87,6 +91,8 @@ _LAZY = {
     "render_scene": "pbrmodels.render",
     "load_scene": "pbrmodels.render",
     "render_previews": "pbrmodels.preview",
+    # validation
+    "validate": "pbrmodels.validation.runner",
     # geometry
     "uv_sphere": "pbrmodels.lowpoly",
     "to_mitsuba_mesh": "pbrmodels.lowpoly",
@@ -109,7 +115,7 @@ _LAZY = {
 
 #: Modules that are part of the public API as a whole (``pbrmodels.halftone``
 #: is the module: a function of the same name here would shadow it).
-_SUBPACKAGES = ("reference", "fits", "halftone")
+_SUBPACKAGES = ("reference", "fits", "halftone", "validation")
 
 __all__ = sorted(["__version__", "register", "set_variant", "versions", "LLVMVersionError", "UserError",
                   *_SUBPACKAGES, *_LAZY])

@@ -28,10 +28,18 @@ def test_example_passes(name):
     assert lines and lines[-1].startswith("PASS: "), run.stdout[-3000:]
 
 
+def test_a_broken_plugin_fails_validation():
+    """The same example with its plugin's pdf doubled exits 1, naming the failed checks."""
+    run = run_example("validate_my_bsdf.py", "--broken")
+    verdict = run.stdout.strip().splitlines()[-1]
+    assert run.returncode == 1 and verdict.startswith("FAIL: "), run.stdout[-3000:] + run.stderr[-3000:]
+    assert "chi2" in verdict and "albedo_mc" in verdict and "reciprocity" not in verdict, verdict
+
+
 def test_every_example_is_listed():
     listed = (EXAMPLES / "README.md").read_text(encoding="utf-8")
     assert SCRIPTS, "no examples found"
-    for name in SCRIPTS:
+    for name in SCRIPTS + ["my_bsdf.py"]:
         assert f"`{name}`" in listed, name
 
 
