@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 
-import colour
 import mitsuba as mi
 import numpy as np
 import OpenEXR
@@ -37,18 +36,71 @@ class TestLinearSrgbToLab:
         assert np.allclose(lab[2, 3], linear_srgb_to_Lab(rgb[2, 3]))
 
 
+#: Sharma, Wu & Dalal (2005), "The CIEDE2000 color-difference formula: implementation
+#: notes, supplementary test data, and mathematical observations", Table 1: (L*, a*, b*)
+#: of each pair and ΔE00. Pair 14 is left out, as colour-science's own test does: its hue
+#: angles sit on the ±90° boundary where float rounding decides the branch.
+SHARMA_2005 = [
+    ((50.0000, 2.6772, -79.7751), (50.0000, 0.0000, -82.7485), 2.0425),
+    ((50.0000, 3.1571, -77.2803), (50.0000, 0.0000, -82.7485), 2.8615),
+    ((50.0000, 2.8361, -74.0200), (50.0000, 0.0000, -82.7485), 3.4412),
+    ((50.0000, -1.3802, -84.2814), (50.0000, 0.0000, -82.7485), 1.0000),
+    ((50.0000, -1.1848, -84.8006), (50.0000, 0.0000, -82.7485), 1.0000),
+    ((50.0000, -0.9009, -85.5211), (50.0000, 0.0000, -82.7485), 1.0000),
+    ((50.0000, 0.0000, 0.0000), (50.0000, -1.0000, 2.0000), 2.3669),
+    ((50.0000, -1.0000, 2.0000), (50.0000, 0.0000, 0.0000), 2.3669),
+    ((50.0000, 2.4900, -0.0010), (50.0000, -2.4900, 0.0009), 7.1792),
+    ((50.0000, 2.4900, -0.0010), (50.0000, -2.4900, 0.0010), 7.1792),
+    ((50.0000, 2.4900, -0.0010), (50.0000, -2.4900, 0.0011), 7.2195),
+    ((50.0000, 2.4900, -0.0010), (50.0000, -2.4900, 0.0012), 7.2195),
+    ((50.0000, -0.0010, 2.4900), (50.0000, 0.0009, -2.4900), 4.8045),
+    ((50.0000, -0.0010, 2.4900), (50.0000, 0.0011, -2.4900), 4.7461),
+    ((50.0000, 2.5000, 0.0000), (50.0000, 0.0000, -2.5000), 4.3065),
+    ((50.0000, 2.5000, 0.0000), (73.0000, 25.0000, -18.0000), 27.1492),
+    ((50.0000, 2.5000, 0.0000), (61.0000, -5.0000, 29.0000), 22.8977),
+    ((50.0000, 2.5000, 0.0000), (56.0000, -27.0000, -3.0000), 31.9030),
+    ((50.0000, 2.5000, 0.0000), (58.0000, 24.0000, 15.0000), 19.4535),
+    ((50.0000, 2.5000, 0.0000), (50.0000, 3.1736, 0.5854), 1.0000),
+    ((50.0000, 2.5000, 0.0000), (50.0000, 3.2972, 0.0000), 1.0000),
+    ((50.0000, 2.5000, 0.0000), (50.0000, 1.8634, 0.5757), 1.0000),
+    ((50.0000, 2.5000, 0.0000), (50.0000, 3.2592, 0.3350), 1.0000),
+    ((60.2574, -34.0099, 36.2677), (60.4626, -34.1751, 39.4387), 1.2644),
+    ((63.0109, -31.0961, -5.8663), (62.8187, -29.7946, -4.0864), 1.2630),
+    ((61.2901, 3.7196, -5.3901), (61.4292, 2.2480, -4.9620), 1.8731),
+    ((35.0831, -44.1164, 3.7933), (35.0232, -40.0716, 1.5901), 1.8645),
+    ((22.7233, 20.0904, -46.6940), (23.0331, 14.9730, -42.5619), 2.0373),
+    ((36.4612, 47.8580, 18.3852), (36.2715, 50.5065, 21.2231), 1.4146),
+    ((90.8027, -2.0831, 1.4410), (91.1528, -1.6435, 0.0447), 1.4441),
+    ((90.9257, -0.5406, -0.9208), (88.6381, -0.8985, -0.7239), 1.5381),
+    ((6.7747, -0.2908, -2.4247), (5.8714, -0.0985, -2.2286), 0.6377),
+    ((2.0776, 0.0795, -1.1350), (0.9033, -0.0636, -0.5514), 0.9082),
+]
+
+#: IEC 61966-2-1 (sRGB): linear RGB → XYZ, and the D65 white (x, y) = (0.3127, 0.3290).
+SRGB_TO_XYZ = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
+WHITE_D65 = np.array([0.3127 / 0.3290, 1.0, (1.0 - 0.3127 - 0.3290) / 0.3290])
+
+
+def lab_to_linear_srgb(lab) -> np.ndarray:
+    """CIE 1976 L*a*b* → XYZ (CIE 15:2004 inverse, D65) → linear sRGB, written out here so that
+    the published Lab pairs reach :func:`delta_E_2000` (which takes linear sRGB) without
+    colour-science. Out-of-gamut colours give negative components; the path is linear."""
+    L, a, b = np.asarray(lab, dtype=np.float64).T
+    fy = (L + 16.0) / 116.0
+    f = np.stack([fy + a / 500.0, fy, fy - b / 200.0], axis=-1)
+    delta = 6.0 / 29.0
+    t = np.where(f > delta, f ** 3, 3.0 * delta ** 2 * (f - 4.0 / 29.0))
+    return (t * WHITE_D65) @ np.linalg.inv(SRGB_TO_XYZ).T
+
+
 class TestDeltaE2000:
-    def test_sharma_pairs_through_lab(self):
-        # Sharma, Wu & Dalal (2005), pairs 1 and 7: from Lab; our function goes
-        # through RGB, so check colour's ΔE2000 we delegate to and our RGB path agree.
-        lab1, lab2 = np.array([50.0, 2.6772, -79.7751]), np.array([50.0, 0.0, -82.7485])
-        assert math.isclose(colour.delta_E(lab1, lab2, method="CIE 2000"), 2.0425, abs_tol=1e-4)
-        assert math.isclose(colour.delta_E(np.array([50.0, 0.0, 0.0]), np.array([50.0, -1.0, 2.0]),
-                                           method="CIE 2000"), 2.3669, abs_tol=1e-4)
-        rgb = np.array([0.3, 0.2, 0.1])
-        xyz = colour.RGB_to_XYZ(rgb, "sRGB")
-        expected = colour.delta_E(colour.XYZ_to_Lab(xyz), colour.XYZ_to_Lab(xyz * 1.1), method="CIE 2000")
-        assert math.isclose(float(delta_E_2000(rgb, rgb * 1.1)), float(expected), rel_tol=1e-3)
+    def test_sharma_wu_dalal_2005_pairs(self):
+        lab1 = np.array([p[0] for p in SHARMA_2005])
+        lab2 = np.array([p[1] for p in SHARMA_2005])
+        expected = np.array([p[2] for p in SHARMA_2005])
+        np.testing.assert_allclose(linear_srgb_to_Lab(lab_to_linear_srgb(lab1)), lab1, atol=1e-8)
+        np.testing.assert_allclose(delta_E_2000(lab_to_linear_srgb(lab1), lab_to_linear_srgb(lab2)), expected,
+                                   atol=1e-4)
 
     def test_zero_and_symmetry(self):
         rgb = np.random.default_rng(2).uniform(0, 1, (6, 3))
