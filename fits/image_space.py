@@ -17,25 +17,25 @@ differentiable parameters (``kd``, ``ks``, ``n``, ``m``, ``F0``, ``eta``).
 >>> result = fit_image_space("blinnphong", start, reference=copper)   # doctest: +SKIP
 >>> result.record["evaluation"]["image_space"]["delta_e_mean"]        # doctest: +SKIP
 
-Method
-------
-Loss.  ``l2`` (default): the mean over pixels and channels of (I − R)² in
-linear RGB, I the model's render, R the target. ``relmse``: the mean of
-(I − R)² / (R² + ε) with ε = :data:`pbrmodels.compare.RELMSE_EPSILON`,
-which weighs dark regions as much as the highlight. Neither clips: the
+**Loss.**  ``relmse`` (default): the mean over pixels and channels of
+(I − R)² / (R² + ε) in linear RGB, I the model's render, R the target,
+ε = :data:`pbrmodels.compare.RELMSE_EPSILON` (Rousselle et al. 2011); it
+weighs a relative error in the dark diffuse falloff as much as one in the
+highlight, as ΔE2000 does, and gave lower ΔE2000 than ``l2`` on the
+preview (README). ``l2``: the mean of (I − R)², dominated by the highlight. Neither clips: the
 expectation of a clipped noisy render is not the clipped expectation, so a
 clipped loss would have a biased gradient. The *reported* metric is
 CIEDE2000 (:func:`pbrmodels.compare.delta_E_2000`) of both images clipped
 to [0, 1], as :mod:`pbrmodels.fits.verify` reports it.
 
-Seeds.  Each step renders with a primal seed and a different adjoint seed
+**Seeds.**  Each step renders with a primal seed and a different adjoint seed
 (``mi.render(..., seed=, seed_grad=)``): with the same samples in both
 passes, E[(I − R)·∂I] ≠ (E[I] − R)·E[∂I] and the gradient of the L2 loss
 is biased. Both seeds are drawn per step from ``numpy.random.SeedSequence``
 of (seed, purpose, step), so steps are independent of each other, of the
 target's render and of the final evaluation's renders.
 
-Domain.  Adam moves unconstrained values y; the plugin parameters are
+**Domain.**  Adam moves unconstrained values y; the plugin parameters are
 functions of y that stay in the plugins' ranges (the table); after every
 step y is clamped to the bounds given, so that float32 never rounds a
 parameter onto a bound the plugin refuses (m = 0) or to a useless extreme.
@@ -50,7 +50,7 @@ m          log                 exp(y)                       [10⁻³, 1.5] rad
 eta        log(eta − 1)        1 + exp(y)                   [1.001, 10]
 =========  ==================  ===========================  ================
 
-Optimiser.  ``mi.ad.Adam`` (Kingma & Ba 2015), learning rate decaying
+**Optimiser.**  ``mi.ad.Adam`` (Kingma & Ba 2015), learning rate decaying
 exponentially to a tenth over the run. The gradient is a Monte Carlo
 estimate with fresh noise every step; Adam's moment averages are built for
 that, and its per-parameter step normalisation makes one learning rate
@@ -87,15 +87,16 @@ RESOLUTION = (256, 192)
 LEARNING_RATE = 0.1
 #: Samples per pixel of the reference's target render and of the final evaluation.
 REFERENCE_SPP = 256
-EVAL_SPP = 64
+EVAL_SPP = 256
 SEED = 0
 #: Depth of the ``prb`` integrator in the preview scene (direct light plus one
 #: bounce, as :func:`pbrmodels.scenes.material_preview`'s ``path``).
 MAX_DEPTH = 3
 #: The id the fitted material has in the preview scene.
 PREVIEW_MATERIAL = "material"
-#: Image losses (module docstring).
-IMAGE_LOSSES = ("l2", "relmse")
+#: Image losses (module docstring), the default first.
+IMAGE_LOSSES = ("relmse", "l2")
+IMAGE_LOSS = IMAGE_LOSSES[0]
 
 # SeedSequence purposes: each kind of render draws from its own stream.
 _TARGET, _PRIMAL, _ADJOINT, _EVAL_TARGET, _EVAL_START, _EVAL_FIT = range(6)
@@ -297,9 +298,10 @@ def _integrator(scene, xml: bool):
     """The gradient integrator: the scene's own where it is differentiable
     (an ``mi.ad`` integrator such as ``prb``), else ``prb`` of depth :data:`MAX_DEPTH`."""
     import mitsuba as mi
+    from mitsuba.ad.integrators.common import ADIntegrator
 
     own = scene.integrator()
-    if xml and isinstance(own, mi.ad.common.ADIntegrator):
+    if xml and isinstance(own, ADIntegrator):
         return own
     return mi.load_dict({"type": "prb", "max_depth": MAX_DEPTH})
 
@@ -342,6 +344,38 @@ def model_setup(model: str, scene: str | Path, material: str, start: dict | None
                         "give --reference to start from a BRDF-space fit, or put the model in the scene")
     size = tuple(int(v) for v in loaded.sensors()[0].film().crop_size())
     return Setup(loaded, bsdf, _integrator(loaded, xml), size, description)
+
+
+def check_inputs(model: str, scene: str | Path = "preview", material: str = PREVIEW_MATERIAL, *,
+                 has_start: bool, resolution=RESOLUTION, reference_image: np.ndarray | None = None,
+                 reference_image_name: str = "image", variant: str = "llvm_ad_rgb") -> np.ndarray | None:
+    """What a user can get wrong in an image-space fit, checked before any
+    fitting starts: the scene loads, a shape uses the material ``material``
+    (a ``model`` already, unless ``has_start``: a start to replace it with),
+    and the reference image is an RGB image of the film's size without NaN
+    or Inf. Returns the checked target image (or None). Raises
+    :class:`UserError` otherwise.
+    """
+    from pbrmodels.fits.fitting import check_model
+    from pbrmodels.fits.reference import activate
+
+    check_model(model)
+    activate(variant)
+    if str(scene) == "preview":
+        if not has_start:
+            raise UserError("the preview scene needs starting parameters: give --reference to fit first "
+                            "(or a scene file whose material is the model)")
+        size = tuple(int(v) for v in resolution)
+    else:
+        loaded = load_xml_scene(scene, material)
+        bsdf = find_material(loaded, material)
+        if not has_start and not _is_model(bsdf, model):
+            raise UserError(f"material {material!r} in {scene} is a {bsdf.class_name()}, not a {model}; "
+                            "give --reference to start from a BRDF-space fit, or put the model in the scene")
+        size = tuple(int(v) for v in loaded.sensors()[0].film().crop_size())
+    if reference_image is None:
+        return None
+    return check_target_image(reference_image, size, reference_image_name)
 
 
 def reference_setup(reference: dict, scene: str | Path, material: str, resolution=RESOLUTION) -> Setup:
@@ -430,7 +464,7 @@ def _values(names, keys, params, domains) -> dict:
 
 
 def optimise(setup: Setup, model: str, start: dict, target: np.ndarray, *, steps: int = STEPS,
-             spp: int = SPP, learning_rate: float = LEARNING_RATE, loss: str = "relmse", seed: int = SEED,
+             spp: int = SPP, learning_rate: float = LEARNING_RATE, loss: str = IMAGE_LOSS, seed: int = SEED,
              progress=None) -> tuple[dict, list[dict]]:
     """Adam on the reparametrized parameters of ``setup.bsdf``.
 
@@ -503,9 +537,10 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
                     reference_image: np.ndarray | None = None, reference_image_name: str = "image",
                     scene: str | Path = "preview", material: str = PREVIEW_MATERIAL,
                     resolution=RESOLUTION, steps: int = STEPS, spp: int = SPP,
-                    learning_rate: float = LEARNING_RATE, loss: str = "relmse", seed: int = SEED,
+                    learning_rate: float = LEARNING_RATE, loss: str = IMAGE_LOSS, seed: int = SEED,
                     reference_spp: int = REFERENCE_SPP, eval_spp: int = EVAL_SPP,
-                    variant: str = "llvm_ad_rgb", progress=None) -> ImageSpaceFit:
+                    start_name: str = "brdf_space", variant: str = "llvm_ad_rgb",
+                    progress=None) -> ImageSpaceFit:
     """Fit ``model``'s parameters so that its render matches the target.
 
     Parameters
@@ -524,6 +559,8 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
     steps, spp, learning_rate, loss, seed : the optimisation (module docstring).
     reference_spp : samples per pixel of the reference's target render.
     eval_spp : samples per pixel of the final evaluation's renders.
+    start_name : the key of the start's figures in ``evaluation``
+        (``"brdf_space"`` for a BRDF-space fit, ``"scene"`` for the scene's material).
     variant : an ``*_ad_rgb`` variant.
     progress : a text stream for a progress line per tenth of the steps.
 
@@ -531,8 +568,10 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
     -------
     ImageSpaceFit
         ``record`` holds ``params``, ``bsdf``, ``fitted``, ``history`` (per
-        step), ``evaluation`` (``target``, ``start`` and ``image_space``
-        figures: loss, ΔE2000 mean and p95), the settings and timings.
+        step), ``evaluation`` (the figures of the start, under
+        ``start_name``, and of the fit, under ``image_space``: loss, ΔE2000
+        mean and p95), the settings and timings; ``images`` the evaluation's
+        renders and ΔE2000 maps.
     """
     from pbrmodels.fits.fitting import check_model
     from pbrmodels.fits.reference import activate
@@ -552,9 +591,11 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
         raise UserError(f"image-space fits need an autodiff variant (*_ad_rgb), got {variant!r}")
     activate(variant)
     started = time.perf_counter()
+    from pbrmodels import limits
 
     # -- scenes and the target ------------------------------------------------------
     setup = model_setup(model, scene, material, start, resolution)
+    limits.check_render(*setup.resolution, max(spp, reference_spp, eval_spp), passes=False)
     if start is None:
         current = mi_params_of(setup.bsdf, model)
     else:
@@ -586,7 +627,7 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
     images["start"] = _render(setup, eval_spp, seed_of(seed, _EVAL_START))
     _set_values(setup.bsdf, model, fitted)
     images["fit"] = _render(setup, eval_spp, seed_of(seed, _EVAL_FIT))
-    evaluation["start"] = figures(images["start"], evaluation_target, loss)
+    evaluation[start_name] = figures(images["start"], evaluation_target, loss)
     evaluation["image_space"] = figures(images["fit"], evaluation_target, loss)
     images["delta_e_start"] = delta_e_map(images["start"], evaluation_target)
     images["delta_e_fit"] = delta_e_map(images["fit"], evaluation_target)
@@ -596,6 +637,8 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
         "bsdf": {k: v for k, v in model_bsdf(model, final).items() if k != "id"},
         "fitted": list(fitted),
         "start": start_values,
+        "start_name": start_name,
+        "model": model,
         "scene": setup.description,
         "material": PREVIEW_MATERIAL if str(scene) == "preview" else material,
         "target": reference_image_name if reference_render is None else "reference render",
@@ -607,7 +650,7 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
         "learning_rate_final": learning_rate * 0.1,
         "optimizer": "mi.ad.Adam",
         "loss_function": loss,
-        "integrator": setup.integrator.class_name(),
+        "integrator": type(setup.integrator).__name__,
         "seed": seed,
         "variant": variant,
         "history": history,
