@@ -6,6 +6,12 @@ result (parameters that load back into the plugin, loss, relative errors,
 convergence, timings, versions) is written as JSON; ``--plot`` adds the
 lobes in the plane of incidence, ``--verify DIR`` renders both materials
 and adds ΔE2000 statistics. The fitting itself is :mod:`pbrmodels.fits`.
+
+``--image-space`` then refines the fit by differentiable rendering
+(:mod:`pbrmodels.fits.image_space`): the model's render of a scene (the
+material preview, or ``--scene FILE.xml``) is matched to the reference's;
+``--reference-image REF.exr --scene FILE.xml --material ID`` matches the
+material ``ID`` of the scene to a given image instead.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ HELP = "fit Phong / Blinn-Phong / Torrance-Sparrow / Lambert parameters to a Mit
 def add_arguments(parser):
     parser.add_argument("model", metavar="MODEL",
                         help="lambert, phong, blinnphong or torrance_sparrow")
-    parser.add_argument("--reference", required=True, metavar="REF",
+    parser.add_argument("--reference", metavar="REF",
                         help='the reference BSDF as load_dict JSON, inline or @file.json, e.g. '
                              '\'{"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, '
                              '"material": "Cu"}\'')
@@ -43,6 +49,27 @@ def add_arguments(parser):
     parser.add_argument("--verify-resolution", type=int, nargs=2, default=(256, 192), metavar=("W", "H"),
                         help="preview size (256 192)")
     parser.add_argument("--variant", default="llvm_ad_rgb", help="RGB variant to sample and render in")
+    image = parser.add_argument_group(
+        "image-space fit", "refine the fit by differentiable rendering (prb, Adam): the model's render of a "
+        "scene is matched to the reference's render of it, or to --reference-image; --plot then draws the "
+        "convergence curve and the before/after ΔE2000 maps")
+    image.add_argument("--image-space", action="store_true", help="refine the BRDF-space fit in image space")
+    image.add_argument("--scene", metavar="preview|FILE.xml",
+                       help="the scene: the material preview (default) or a Mitsuba XML file whose material "
+                            "--material is replaced by the model")
+    image.add_argument("--material", metavar="ID", help="id of the fitted bsdf in --scene FILE.xml")
+    image.add_argument("--reference-image", metavar="REF.exr",
+                       help="fit to this image (linear RGB EXR of the scene's film size) instead of a render "
+                            "of --reference; without --reference, the scene's material must be MODEL and is "
+                            "the start (implies --image-space)")
+    image.add_argument("--steps", type=int, metavar="N", help="optimisation steps (80)")
+    image.add_argument("--spp", type=int, metavar="S", help="samples per pixel of each step (16)")
+    image.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"),
+                       help="preview size (256 192); a scene file's film sets its own")
+    image.add_argument("--image-loss", choices=("relmse", "l2"),
+                       help="relative MSE (default) or L2 of the linear RGB images")
+    image.add_argument("--learning-rate", type=float, metavar="LR", help="Adam's initial step (0.1)")
+    image.add_argument("--seed", type=int, metavar="SEED", help="seed of the renders' seeds (0)")
 
 
 def check_has_lobe(bsdf, reference: dict) -> None:
@@ -74,7 +101,14 @@ def run(args) -> int:
 
     # -- everything a user can get wrong, before any work ---------------------
     check_model(args.model)
-    reference = parse_reference(args.reference)
+    image_space = _image_space_options(args)
+    if args.reference is None and image_space is None:
+        raise UserError("give --reference REF (or --reference-image REF.exr with --scene FILE.xml)")
+    reference = parse_reference(args.reference) if args.reference is not None else None
+    if reference is None:
+        if args.verify or args.fit_fresnel or args.conserve_energy:
+            raise UserError("--verify, --fit-fresnel and --conserve-energy need --reference")
+        return _run_image_space(args, None, image_space)
     enable_jax_compilation_cache()
     args.verify_spp = limits.spp(args.verify_spp, "--verify-spp")
     args.verify_resolution = limits.resolution(args.verify_resolution, "--verify-resolution")
@@ -102,7 +136,9 @@ def run(args) -> int:
             print(f"pbrmodels fit: warning: the fit did not converge in {result['steps']} steps; "
                   "the result is the best found (converged: false)", file=sys.stderr)
 
-    # -- optional plot and image-space verification -------------------------------
+    # -- optional image-space fit, plot and image-space verification -------------
+    if image_space is not None:
+        return _run_image_space(args, result, image_space)
     if args.plot:
         from pbrmodels.fits.plots import plot_lobes
 
@@ -119,4 +155,103 @@ def run(args) -> int:
     shape = {k: v for k, v in result["params"].items() if k in ("n", "m")}
     print(f"{args.model}: " + ", ".join(f"{k} = {v:.5g}" for k, v in shape.items())
           + (", " if shape else "") + f"loss {result['loss']:.4g} → {out}")
+    return 0
+
+
+def _image_space_options(args) -> dict | None:
+    """The checked image-space options (None without ``--image-space`` or
+    ``--reference-image``); image-space options without them are an error."""
+    from pbrmodels import limits
+    from pbrmodels.errors import UserError
+    from pbrmodels.fits import image_space as isp
+
+    given = [name for name in ("scene", "material", "steps", "spp", "resolution", "image_loss",
+                               "learning_rate", "seed") if getattr(args, name) is not None]
+    if not (args.image_space or args.reference_image):
+        if given:
+            raise UserError(f"--{given[0].replace('_', '-')} applies to image-space fits: add --image-space")
+        return None
+    scene = args.scene or "preview"
+    if scene != "preview" and args.resolution is not None:
+        raise UserError("--resolution sizes the preview; a scene file's film sets its own size")
+    if scene == "preview" and args.material is not None:
+        raise UserError("--material names a bsdf of --scene FILE.xml (the preview's material is the model)")
+    if scene != "preview" and args.material is None:
+        raise UserError(f"--scene {scene} needs --material ID, the id of the bsdf to fit")
+    options = {
+        "scene": scene,
+        "material": args.material or isp.PREVIEW_MATERIAL,
+        "steps": limits.positive_int(args.steps if args.steps is not None else isp.STEPS, "--steps",
+                                     maximum=100_000),
+        "spp": limits.spp(args.spp if args.spp is not None else isp.SPP, "--spp"),
+        "resolution": limits.resolution(args.resolution or isp.RESOLUTION, "--resolution"),
+        "loss": args.image_loss or isp.IMAGE_LOSS,
+        "learning_rate": limits.positive_float(args.learning_rate if args.learning_rate is not None
+                                               else isp.LEARNING_RATE, "--learning-rate", maximum=10.0),
+        "seed": limits.seed(args.seed if args.seed is not None else isp.SEED),
+    }
+    limits.check_render(*options["resolution"], max(options["spp"], isp.REFERENCE_SPP, isp.EVAL_SPP),
+                        passes=False)
+    out = ensure_outputs(args)
+    target = None
+    if args.reference_image:
+        from pbrmodels.exr import read_exr
+
+        target = read_exr(args.reference_image)[0]
+    options["reference_image"] = isp.check_inputs(
+        args.model, scene, options["material"], has_start=args.reference is not None,
+        resolution=options["resolution"], reference_image=target,
+        reference_image_name=str(args.reference_image), variant=args.variant)
+    options["out"] = out
+    return options
+
+
+def ensure_outputs(args):
+    """Check that --out (and --plot) can be written; return --out as a Path."""
+    from pbrmodels.atomic import ensure_writable
+
+    if args.plot:
+        ensure_writable(args.plot)
+    return ensure_writable(args.out)
+
+
+def _run_image_space(args, brdf_fit: dict | None, options: dict) -> int:
+    """Refine ``brdf_fit`` (or the scene's material) in image space; write the JSON and plot."""
+    from pathlib import Path
+
+    from pbrmodels.atomic import atomic_path
+    from pbrmodels.fits.image_space import fit_image_space
+
+    reference_image = options.pop("reference_image")
+    out = options.pop("out")
+    fitted = fit_image_space(
+        args.model, brdf_fit["params"] if brdf_fit else None,
+        reference=brdf_fit["reference"] if brdf_fit and reference_image is None else None,
+        reference_image=reference_image, reference_image_name=str(args.reference_image),
+        start_name="brdf_space" if brdf_fit else "scene", variant=args.variant, progress=sys.stderr,
+        **options)
+    import pbrmodels
+
+    result = dict(brdf_fit) if brdf_fit else {"model": args.model, "reference_image": str(args.reference_image),
+                                               "versions": pbrmodels.versions()}
+    result["image_space"] = fitted.record
+    if args.verify and brdf_fit:
+        from pbrmodels.fits.verify import verify
+
+        result["verify"] = verify(brdf_fit["reference"], brdf_fit["bsdf"], args.verify,
+                                  resolution=tuple(args.verify_resolution), spp=args.verify_spp,
+                                  variant=args.variant)
+    if args.plot:
+        from pbrmodels.fits.plots import plot_image_space
+
+        plot_image_space(fitted, args.plot)
+        result["image_space"]["plot"] = str(args.plot)
+    with atomic_path(out) as tmp:
+        Path(tmp).write_text(json.dumps(result, indent=1) + "\n")
+    record = fitted.record
+    shape = {k: v for k, v in record["params"].items() if k in ("n", "m")}
+    start, final = record["evaluation"][record["start_name"]], record["evaluation"]["image_space"]
+    print(f"{args.model} image space: " + ", ".join(f"{k} = {v:.5g}" for k, v in shape.items())
+          + (", " if shape else "") + f"ΔE2000 mean {start['delta_e_mean']:.3f} → {final['delta_e_mean']:.3f} "
+          f"(p95 {start['delta_e_p95']:.2f} → {final['delta_e_p95']:.2f}) → {out}")
     return 0
