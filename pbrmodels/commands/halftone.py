@@ -41,6 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also write every method side by side, labelled with its quality figure")
 
 
+#: Largest ``--size`` per method: blue-noise matrices cost O(size⁴) to build (256: ~30 s), Bayer O(size²).
+MAX_SIZE = {"blue-noise": 256, "bayer": 4096}
+#: Largest ``--pixels-per-degree``: 1000 px/deg is finer than any display (the eye's σ is then 52 px).
+MAX_PIXELS_PER_DEGREE = 1000.0
+
+
 def _number(text: str, name: str, kind=int, minimum=None):
     try:
         value = kind(text)
@@ -67,9 +73,11 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"unknown method {args.method!r}; choose one of: {', '.join(ht.METHODS)}")
     levels = _number(args.levels, "levels", int, 2)
     seed = limits.seed(args.seed)
-    size = None if args.size is None else _number(args.size, "size", int, 2)
+    size = None if args.size is None else limits.integer(args.size, "--size", minimum=2,
+                                                           maximum=MAX_SIZE.get(args.method, 4096))
     ppd = (ht.DEFAULT_PIXELS_PER_DEGREE if args.pixels_per_degree is None
-           else _number(args.pixels_per_degree, "pixels-per-degree", float, 1e-9))
+           else limits.number(args.pixels_per_degree, "--pixels-per-degree", minimum=0.0, low_open=True,
+                              maximum=MAX_PIXELS_PER_DEGREE))
     options = dict(levels=levels, serpentine=args.serpentine, color=args.color, space=args.space,
                    size=size, seed=seed)
     try:   # the library checks the options; a one-pixel halftone runs its checks only
