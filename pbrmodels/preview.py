@@ -17,7 +17,7 @@ from pbrmodels.atomic import ensure_writable, transactional, write_text
 from pbrmodels.errors import UserError
 from pbrmodels.exr import write_exr
 from pbrmodels.imaging import contact_sheet, write_png
-from pbrmodels.render import render_scene
+from pbrmodels.render import render_converged
 from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
 
 
@@ -42,9 +42,10 @@ def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[in
     tiles, labels = [], []
     for i, (name, bsdf) in enumerate(materials.items(), 1):
         start = time.perf_counter()
-        image, meta = render_scene(material_preview(bsdf, resolution), spp=spp, seed=seed, variant=variant)
+        result = render_converged(material_preview(bsdf, resolution), spp=spp, seed=seed, variant=variant)
+        image, meta = result.image, result.metadata
         meta = {"scene": "material_preview", "plugin": bsdf["type"], "parameters": bsdf, **meta}
-        exr = write_exr(out_dir / f"{name}.exr", image, meta)
+        exr = write_exr(out_dir / f"{name}.exr", image, meta, layers=result.layers or None)  # + stderr layer
         png = write_png(out_dir / f"{name}.png", image)
         results[name] = {"exr": str(exr), "png": str(png), "metadata": meta}
         tiles.append(image)

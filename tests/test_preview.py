@@ -41,7 +41,7 @@ def test_same_seed_same_pixels(tmp_path):
 
 def test_unwritable_output_fails_before_rendering(tmp_path, monkeypatch):
     calls = []
-    monkeypatch.setattr(preview, "render_scene", lambda *a, **k: calls.append(1))
+    monkeypatch.setattr(preview, "render_converged", lambda *a, **k: calls.append(1))
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     with pytest.raises(UserError, match="cannot write"):
