@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 
@@ -34,8 +35,10 @@ SETTINGS = {
     "default": {"res": 101, "ires": 4, "sample_count": 1_000_000},
     "sharp": {"res": 201, "ires": 8, "sample_count": 2_000_000},
     "quick": {"res": 61, "ires": 4, "sample_count": 250_000},
-    "quick-sharp": {"res": 101, "ires": 8, "sample_count": 500_000},
+    "quick-sharp": {"res": 201, "ires": 8, "sample_count": 1_000_000},
 }
+# A sharp lobe keeps the fine grid when quick: on 101 rows a lobe of m = 0.04 at θi = 80° covers
+# one or two cells and the trapezoid rule's error alone rejects a correct sampler.
 # Every ``res`` is 1 (mod 4): the harness gives the φ axis res // 2 columns, an even number, so
 # the horizon (φ = 0, ±π on the equatorial domain) falls on cell edges and no cell straddles
 # the jump of a reflection-only pdf there (the trapezoid rule would smear it).
@@ -112,7 +115,15 @@ def chi2_test(bsdf_dict: dict, theta_deg: float, *, quick: bool = False, sharp: 
         sharp = peak_pdf(bsdf, wi, ctx) > SHARP_PDF
     key = ("quick-" if quick else "") + ("sharp" if sharp else "default")
     settings = dict(SETTINGS["quick" if key == "quick-default" else key])
-    sample_func, pdf_func = BSDFAdapter(bsdf_dict["type"], dict(bsdf_dict), wi=wi.tolist(), ctx=ctx)
+    adapter_sample, pdf_func = BSDFAdapter(bsdf_dict["type"], dict(bsdf_dict), wi=wi.tolist(), ctx=ctx)
+
+    def sample_func(sample):
+        # A rejected sample (weight 0) adds nothing to the histogram, but the harness still maps
+        # its wo into the domain and fails on a NaN there (Mitsuba's GGX sampler returns one now
+        # and then): give rejected samples a harmless direction.
+        wo, weight = adapter_sample(sample)
+        return dr.select(weight > 0, wo, mi.Vector3f(0, 0, 1)), weight
+
     test = ChiSquareTest(domain=_equatorial_domain(), sample_func=sample_func, pdf_func=pdf_func,
                          sample_dim=3, seed=seed, **settings)
     passed = bool(test.run(SIGNIFICANCE, quiet=True))

@@ -52,7 +52,7 @@ def check_eval_pdf(bsdf_dict: dict, *, count: int = 20000, seed: int = 0, quick:
         return judged("eval_pdf", EVAL_PDF_CLAIM, math.nan, 1.0, False, "no finite values to compare")
     i = int(np.nanargmax(worst))
     which = "eval" if np.nan_to_num(value_excess[i]) >= np.nan_to_num(pdf_excess[i]) else "pdf"
-    message = (f"worst {which}() at wi={np.round(wi[i], 3).tolist()}, wo={np.round(wo[i], 3).tolist()}: "
+    message = (f"worst {which}() at wi={evaluate.vec(wi[i], 3)}, wo={evaluate.vec(wo[i], 3)}: "
                f"eval_pdf {joint[0][i].tolist() if which == 'eval' else joint[1][i]:}, "
                f"{which}() {separate[0][i].tolist() if which == 'eval' else separate[1][i]}")
     stat = float(np.nanmax(worst))
@@ -86,7 +86,7 @@ def check_sample_weight(bsdf_dict: dict, *, count: int = 20000, seed: int = 1, q
     stat = float(excess.max())
     i = int(np.argmax(excess))
     message = (f"{int(sampled.sum())} of {count} samples agree" if stat <= 1.0 else
-               f"worst at wi={np.round(wi[i], 3).tolist()}, wo={np.round(wo[i], 3).tolist()}: weight "
-               f"{np.round(weight[i], 6).tolist()}, eval/pdf {np.round(expected[i], 6).tolist()}")
+               f"worst at wi={evaluate.vec(wi[i], 3)}, wo={evaluate.vec(wo[i], 3)}: weight "
+               f"{evaluate.vec(weight[i], 6)}, eval/pdf {evaluate.vec(expected[i], 6)}")
     return judged("sample_weight", WEIGHT_CLAIM, stat, 1.0, stat <= 1.0, message,
                   {"count": count, "sampled": int(sampled.sum())})

@@ -180,3 +180,9 @@ def sample(bsdf, wi: np.ndarray, s1: np.ndarray, s2: np.ndarray, ctx=None):
 def uniform_variates(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
     """``(s1 (N,), s2 (N, 2))`` float32 variates in [0, 1) for :func:`sample`."""
     return rng.random(count).astype(np.float32), rng.random((count, 2)).astype(np.float32)
+
+
+def vec(v, digits: int = 3) -> str:
+    """A short rendering of a direction or an RGB value for messages: ``[0.624, -0.781, 0]``."""
+    return "[" + ", ".join(f"{x:.{digits}g}" if abs(x) < 1e-3 and x != 0 else f"{round(float(x), digits):g}"
+                           for x in np.asarray(v, np.float64).ravel()) + "]"

@@ -57,6 +57,24 @@ def _scalar(x) -> float:
     return float(np.asarray(x, np.float64).ravel()[0])
 
 
+def _difference(f, f0: float, step: float) -> float:
+    """Central difference of ``f`` at 0, one-sided where a side is out of the plugin's range
+    (it raises there: kd = 0 cannot step to −h)."""
+    values = {}
+    for offset in (step, -step):
+        try:
+            values[offset] = f(offset)
+        except Exception:  # a parameter range check refused the stepped value
+            pass
+    if len(values) == 2:
+        return (values[step] - values[-step]) / (2 * step)
+    if step in values:
+        return (values[step] - f0) / step
+    if -step in values:
+        return (f0 - values[-step]) / step
+    raise ValueError("the parameter cannot be moved by ±%g in either direction" % step)
+
+
 def gradient_against_fd(bsdf, key: str, wi: np.ndarray, wo: np.ndarray, ctx=None) -> dict:
     """AD and central-difference derivatives of the mean ``eval`` with respect to ``key``.
 
@@ -89,7 +107,7 @@ def gradient_against_fd(bsdf, key: str, wi: np.ndarray, wo: np.ndarray, ctx=None
     dr.backward(total)
     ad = _scalar(dr.sum(dr.grad(x), axis=None))
     mean = _scalar(dr.detach(total))
-    fd = (_scalar(mean_eval(step)[0]) - _scalar(mean_eval(-step)[0])) / (2 * step)
+    fd = _difference(lambda offset: _scalar(mean_eval(offset)[0]), mean, step)
     params[key] = original
     params.update()
     # float32 round-off of the two means, amplified by 1/(2h), bounds what FD can resolve

@@ -56,6 +56,6 @@ def check_reciprocity(bsdf_dict: dict, *, count: int = 20000, seed: int = 2, qui
     i, c = np.unravel_index(np.argmax(rel), rel.shape)
     stat = float(rel[i, c])
     message = (f"{int(compared.any(1).sum())} pairs agree" if stat <= RELATIVE else
-               f"worst at a={np.round(a[i], 3).tolist()}, b={np.round(b[i], 3).tolist()}: "
+               f"worst at a={evaluate.vec(a[i], 3)}, b={evaluate.vec(b[i], 3)}: "
                f"f(a,b) = {f_ab[i, c]:.6g}, f(b,a) = {f_ba[i, c]:.6g}")
     return judged("reciprocity", CLAIM, stat, RELATIVE, stat <= RELATIVE, message, {"count": count})

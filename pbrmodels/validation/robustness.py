@@ -54,7 +54,7 @@ def non_finite_problems(bsdf, rng: np.random.Generator, count: int) -> list[str]
         if bad.any():
             i = int(np.argmax(bad))
             problems.append(f"{what} {'not finite' if where == 'finite' else 'negative'} at "
-                            f"wi={np.round(wi[i], 4).tolist()}, wo={np.round(wo[i], 4).tolist()} "
+                            f"wi={evaluate.vec(wi[i], 4)}, wo={evaluate.vec(wo[i], 4)} "
                             f"({int(bad.sum())} of {len(values)})")
 
     for method in ("eval_pdf", "separate"):

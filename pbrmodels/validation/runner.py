@@ -161,6 +161,9 @@ def validate(bsdf_dict: dict, *, variant: str = DEFAULT_VARIANT, quick: bool = F
     activate = PluginLoader(plugin)
     activate(variant)
     bsdf = evaluate.load_bsdf(bsdf_dict)  # bad parameters: UserError before any check runs
+    if not evaluate.validated_flags(bsdf):
+        raise UserError(f"{bsdf_dict['type']!r} has only delta or null components (a mirror, a smooth "
+                        "interface, a pass-through): there is no density for these checks to test")
     report = Report(bsdf=dict(bsdf_dict), variant=variant, quick=quick)
     add = report.checks.append
 

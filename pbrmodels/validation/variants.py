@@ -115,9 +115,9 @@ def check_variants(bsdf_dict: dict, *, activate: Callable[[str], object], count:
         message = f"{count} pairs agree ({scalar} vs {jit}); {branch:.1%} of samples differ"
     elif not (ok_v.all() and ok_p.all()):
         i = int(np.argmax(np.fmax(ex_v, ex_p)))
-        message = (f"eval_pdf differs at wi={np.round(wi[i], 3).tolist()}, wo={np.round(wo[i], 3).tolist()}: "
-                   f"{scalar} {np.round(v_s[i], 6).tolist()} / {p_s[i]:.6g}, "
-                   f"{jit} {np.round(v_j[i], 6).tolist()} / {p_j[i]:.6g}")
+        message = (f"eval_pdf differs at wi={evaluate.vec(wi[i], 3)}, wo={evaluate.vec(wo[i], 3)}: "
+                   f"{scalar} {evaluate.vec(v_s[i], 6)} / {p_s[i]:.6g}, "
+                   f"{jit} {evaluate.vec(v_j[i], 6)} / {p_j[i]:.6g}")
     else:
         message = f"sample() differs for {branch:.1%} of the variates ({scalar} vs {jit})"
     if math.isnan(stat):
