@@ -14,6 +14,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 sys.path.insert(0, str(DOCS))
 
+import docstring_bars  # noqa: E402
 import readme_pages  # noqa: E402
 
 
@@ -81,3 +82,20 @@ class TestConverter:
     def test03_sections_skip_fenced_headings(self):
         intro, parts = readme_pages.sections("# P\nintro\n## A\n```\n## not\n```\n## B\n")
         assert intro.strip().endswith("intro") and [t for t, _ in parts] == ["A", "B"]
+
+
+def test05_bars_are_escaped_in_prose_only():
+    lines = ["max |Δ| and |a − b| ≤ 3 |FD|", "code ``|x|``", "Example::", "", "    |x| literal", "back |y|",
+             ">>> abs(|z|)", "| line block", "x | y | z"]
+    assert docstring_bars.escape_bars(lines) == [
+        r"max \|Δ\| and \|a − b\| ≤ 3 \|FD\|", "code ``|x|``", "Example::", "", "    |x| literal",
+        r"back \|y\|", ">>> abs(|z|)", "| line block", "x | y | z"]
+
+
+def test06_every_library_module_has_a_page(site):
+    """Modules no hand-written page lists land on api/more.html, so none is left out."""
+    _, html = site
+    text = "".join(p.read_text(encoding="utf-8") for p in (html / "api").glob("*.html"))
+    for name in ("pbrmodels.validation.runner", "pbrmodels.convergence", "pbrmodels.fits.image_space",
+                 "pbrmodels.plugins.bsdfs.merl", "pbrmodels.measured"):
+        assert f'id="module-{name}"' in text, name
