@@ -28,11 +28,21 @@ def cache_dir() -> Path:
 
 def reference_key(reference: dict, variant: str, sample_set: str) -> str:
     """SHA-256 of the canonical JSON of what determines the samples."""
-    import mitsuba as mi
-
     blob = json.dumps({"reference": reference, "variant": variant, "sample_set": sample_set,
-                       "mitsuba": mi.__version__}, sort_keys=True, separators=(",", ":"))
+                       "mitsuba": _mitsuba_version()}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _mitsuba_version() -> str:
+    """Mitsuba's version without importing it (its import costs ~0.2 s)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("mitsuba")
+    except PackageNotFoundError:
+        import mitsuba as mi
+
+        return mi.__version__
 
 
 def load(key: str, count: int) -> np.ndarray | None:

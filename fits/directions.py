@@ -33,6 +33,18 @@ direction is weighted by the part of its cell that lies outside that region
 (estimated on an 8 × 8 sub-grid), and dropped when none does. So the peak
 is resolved finely without being over-counted, and Σ weight·cos θo
 integrates to π per incident direction (tested).
+
+The measurement's own bins
+--------------------------
+:func:`measured_directions` is the set ``--sample-set measured`` fits on
+(the default for ``merl`` references): one pair per bin of the MERL table
+(:mod:`pbrmodels.measured`) at the bin's centre with φh = 0, weighted by the
+bin's measure in dωi dωo (:func:`pbrmodels.measured.bin_solid_angles`), with
+the pairs whose θi or θo reach the cut-off (80°, as Ngan et al. 2005) left
+out. The cosine weighting of Ngan et al. is the ``ngan`` loss's cos θo
+factor. Which bins a material measured is the reference's business: its
+samples are NaN where a bin is not measured, and the solver gives those
+pairs zero weight, so one set serves every MERL file.
 """
 
 from __future__ import annotations
@@ -63,10 +75,12 @@ class DirectionSet:
     weight : (N,) quadrature weights, Σ weight·g ≈ ∫∫ g dωo dωi.
     theta_i : (N,) polar angle of ``wi`` in radians.
     part : (N,) 0 for the hemisphere part, 1 for the peak part, 2 for the
-        plane-of-incidence set.
-    name : which set (``"default"``, ``"plane"``); with ``version`` it keys
-        the reference cache.
+        plane-of-incidence set, 3 for the measured set.
+    name : which set (``"default"``, ``"plane"``, ``"measured"``); with
+        ``version`` it keys the reference cache.
     version : the sample-set version the pairs were built with.
+    bins : for the measured set, the flat MERL index of each pair's bin
+        (:func:`pbrmodels.measured.merl_index`); ``None`` otherwise.
     """
 
     wi: np.ndarray
@@ -76,6 +90,7 @@ class DirectionSet:
     part: np.ndarray
     name: str = "default"
     version: int = SAMPLE_SET_VERSION
+    bins: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.weight)
@@ -209,3 +224,49 @@ def plane_of_incidence_directions() -> DirectionSet:
         part=np.full(count * len(t), 2, np.int8),
         name="plane",
     )
+
+
+#: Names ``--sample-set`` accepts.
+SAMPLE_SETS = ("default", "measured")
+
+
+@functools.lru_cache(maxsize=4)
+def measured_directions(max_theta_deg: float = 80.0) -> DirectionSet:
+    """The MERL table's own bins as a sample set (see the module docstring).
+
+    Parameters
+    ----------
+    max_theta_deg : float
+        Pairs whose θi or θo is at or beyond this polar angle are left out
+        (Ngan et al. 2005 cut at 80°).
+
+    Returns
+    -------
+    DirectionSet
+        ``name`` ``"measured"``, ``bins`` the flat MERL index of each pair,
+        ``weight`` the bin measure (sr²) and ``theta_i`` the polar angle of
+        ``wi``. About 0.9 M of the 1.46 M bins at 80°.
+    """
+    from pbrmodels import measured
+
+    limit = np.cos(np.radians(max_theta_deg))
+    wi, wo = measured.directions_from_half_diff(*measured.bin_centres())
+    keep = np.flatnonzero((wi[:, 2] > limit) & (wo[:, 2] > limit))
+    weight = measured.bin_solid_angles().reshape(-1)[keep]
+    wi, wo = wi[keep], wo[keep]
+    return DirectionSet(
+        wi=wi, wo=wo, weight=weight, theta_i=np.arccos(np.clip(wi[:, 2], -1.0, 1.0)),
+        part=np.full(len(keep), 3, np.int8), name="measured", bins=keep,
+    )
+
+
+def sample_set(name: str, max_theta_deg: float = 80.0) -> DirectionSet:
+    """The sample set called ``name`` (:data:`SAMPLE_SETS`); ``max_theta_deg``
+    is the measured set's cut-off."""
+    if name == "default":
+        return default_directions()
+    if name == "measured":
+        return measured_directions(float(max_theta_deg))
+    from pbrmodels.errors import UserError
+
+    raise UserError(f"unknown sample set {name!r}; choose from {', '.join(SAMPLE_SETS)}")

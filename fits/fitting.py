@@ -21,7 +21,9 @@ from pbrmodels.errors import UserError
 from pbrmodels.fits.directions import DirectionSet, default_directions
 from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import MODEL_NAMES, FitModel
-from pbrmodels.fits.reference import DEFAULT_VARIANT, check_reference, reference_fresnel, sample_reference
+from pbrmodels.fits.directions import sample_set as named_sample_set
+from pbrmodels.fits.reference import (DEFAULT_VARIANT, check_reference, is_merl, reference_fresnel,
+                                      sample_reference, sampling_variant)
 from pbrmodels.fits.solve import MAX_THETA_DEG, solve
 
 #: What ``--fit-fresnel`` may ask a Torrance–Sparrow fit to fit.
@@ -72,7 +74,8 @@ def fit_model_of(result: dict) -> tuple[FitModel, dict]:
 def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
                    fit_fresnel: str | None = None, max_theta_deg: float = MAX_THETA_DEG,
                    conserve_energy: bool = False, variant: str = DEFAULT_VARIANT,
-                   directions: DirectionSet | None = None, progress=None) -> list[dict]:
+                   directions: DirectionSet | None = None, progress=None,
+                   sample_set: str | None = None) -> list[dict]:
     """Fit ``model`` to each reference; batched, one result per reference.
 
     Parameters
@@ -96,9 +99,13 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
     variant : str
         The RGB Mitsuba variant the references are sampled in.
     directions : DirectionSet, optional
-        The sample set (default :func:`~pbrmodels.fits.directions.default_directions`).
+        The sample set; overrides ``sample_set``.
     progress : callable, optional
         Called with the number of references finished, repeatedly.
+    sample_set : {None, "default", "measured"}
+        The named sample set (:func:`~pbrmodels.fits.directions.sample_set`):
+        ``"measured"``, the MERL table's own bins, is the default when every
+        reference is a ``merl`` file, ``"default"`` otherwise.
 
     Returns
     -------
@@ -132,7 +139,10 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
     if not 0.0 < max_theta_deg <= 90.0:
         raise UserError(f"max_theta_deg must be in (0, 90], got {max_theta_deg}")
     references = [check_reference(r) for r in references]
-    directions = directions or default_directions()
+    if directions is None:
+        if sample_set is None:
+            sample_set = "measured" if references and all(is_merl(r) for r in references) else "default"
+        directions = named_sample_set(sample_set, max_theta_deg)
 
     # -- sample every reference, find its Fresnel term ------------------------
     sampled, groups = [], {}
@@ -140,6 +150,9 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
         start = time.perf_counter()
         rho = sample_reference(reference, directions, variant)
         fresnel = reference_fresnel(reference, variant) if model == "torrance_sparrow" else None
+        if not np.any(np.all(np.isfinite(rho), axis=1) & shared_inside(directions, max_theta_deg)):
+            raise UserError(f"reference {reference}: no sample on the {directions.name} set within "
+                            f"θ < {max_theta_deg:g}° (nothing to fit)")
         fit_model, how = _fit_model(model, fresnel.kind if fresnel else "none", fit_fresnel)
         data = fresnel_data(fit_model, fresnel)
         sampled.append((rho, data, fresnel, how, time.perf_counter() - start))
@@ -156,7 +169,9 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
         for i, solution in zip(members, solutions):
             _, _, fresnel, how, sample_seconds = sampled[i]
             results[i] = _record(model, references[i], fit_model, solution, fresnel, how, loss,
-                                 max_theta_deg, conserve_energy, share + sample_seconds, variant, directions)
+                                 max_theta_deg, conserve_energy, share + sample_seconds,
+                                 sampling_variant(references[i], variant), directions)
+            results[i]["sample_set"]["samples"] = _samples(sampled[i][0], directions, max_theta_deg)
     failed = [r for r in results if not r["converged"]]
     if failed:
         warnings.warn(f"{len(failed)} of {len(results)} {model} fits did not converge "
@@ -165,9 +180,21 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
     return results
 
 
+def shared_inside(directions: DirectionSet, max_theta_deg: float) -> np.ndarray:
+    """Which pairs of ``directions`` the loss sees (θi and θo within the cut-off)."""
+    limit = np.cos(np.radians(max_theta_deg)) - 1e-9
+    return (directions.wi[:, 2] >= limit) & (directions.wo[:, 2] >= limit) & (directions.weight > 0)
+
+
+def _samples(rho: np.ndarray, directions: DirectionSet, max_theta_deg: float) -> int:
+    """How many pairs entered the loss: sampled (not NaN) and within the cut-off."""
+    return int(np.count_nonzero(np.all(np.isfinite(rho), axis=1) & shared_inside(directions, max_theta_deg)))
+
+
 def fit(model: str, reference: dict, *, loss: str = "ngan", fit_fresnel: str | None = None,
         max_theta_deg: float = MAX_THETA_DEG, conserve_energy: bool = False,
-        variant: str = DEFAULT_VARIANT, directions: DirectionSet | None = None, progress=None) -> dict:
+        variant: str = DEFAULT_VARIANT, directions: DirectionSet | None = None, progress=None,
+        sample_set: str | None = None) -> dict:
     """Fit ``model`` to one reference (the library side of ``pbrmodels fit``).
 
     Parameters
@@ -199,6 +226,9 @@ def fit(model: str, reference: dict, *, loss: str = "ngan", fit_fresnel: str | N
         for the plane of incidence only).
     progress : callable, optional
         Called with the number of references finished.
+    sample_set : {None, "default", "measured"}
+        The named sample set (``--sample-set``); ``"measured"`` (the MERL
+        table's own bins) is the default for a ``merl`` reference.
 
     Returns
     -------
@@ -226,7 +256,8 @@ def fit(model: str, reference: dict, *, loss: str = "ngan", fit_fresnel: str | N
     """
     return fit_references(model, [reference], loss=loss, fit_fresnel=fit_fresnel,
                           max_theta_deg=max_theta_deg, conserve_energy=conserve_energy,
-                          variant=variant, directions=directions, progress=progress)[0]
+                          variant=variant, directions=directions, progress=progress,
+                          sample_set=sample_set)[0]
 
 
 def _record(model, reference, fit_model, solution, fresnel, how, loss, max_theta_deg,
@@ -251,6 +282,7 @@ def _record(model, reference, fit_model, solution, fresnel, how, loss, max_theta
         "fresnel": how,
         "fresnel_mode": fit_model.fresnel,
         "seconds": round(seconds, 4),
-        "sample_set": {"version": directions.version, "pairs": len(directions), "variant": variant},
+        "sample_set": {"name": directions.name, "version": directions.version, "pairs": len(directions),
+                       "variant": variant},
         "versions": pbrmodels.versions(),
     }

@@ -7,10 +7,31 @@ A reference is any Mitsuba BSDF given as a ``load_dict`` dictionary, e.g.
 ``llvm_ad_rgb``) at a :class:`~pbrmodels.fits.directions.DirectionSet`:
 f = ``bsdf.eval(ctx, si, wo)`` / cos θo, an (N, 3) array. The samples are
 cached on disk (:mod:`pbrmodels.fits.cache`).
+
+Measured references
+-------------------
+``{"type": "merl", "filename": "gold-metallic-paint.binary"}`` is a MERL
+table (:mod:`pbrmodels.measured`). On the measured sample set its samples
+are the table's own values, read from the file (NaN in the bins it did not
+measure, which the fit leaves out); on any other set the ``merl`` plugin is
+evaluated like every other reference. A relative ``filename`` is resolved
+against the current folder.
+
+Mitsuba's ``measured`` (RGL ``.bsdf``) and ``measured_polarized`` (pBSDF)
+evaluate only in spectral variants, and ``measured_polarized`` only in
+polarized ones: :func:`sampling_variant` picks the spectral counterpart of
+the RGB variant asked for (``llvm_ad_rgb`` → ``llvm_ad_spectral`` /
+``llvm_ad_spectral_polarized``) and refuses, in one line naming the variant
+that works, a spectral or mono variant that cannot evaluate the reference.
+Spectral samples are reduced to linear sRGB by :func:`spectra_to_linear_srgb`
+(the reflectance spectrum under D65 with the CIE 1931 2° observer, then the
+sRGB matrix, colour-science's tables); a polarized sample is the Mueller
+matrix's M00, the response to unpolarized light.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass
@@ -26,6 +47,12 @@ from pbrmodels.fits.directions import DirectionSet
 DEFAULT_VARIANT = "llvm_ad_rgb"
 #: Roughness parameters that must be positive numbers where given.
 _ROUGHNESS_KEYS = ("alpha", "alpha_u", "alpha_v")
+#: Mitsuba BSDFs that evaluate only in some variant modes: the mode they need.
+SPECTRAL_ONLY = {"measured": "spectral", "measured_polarized": "spectral_polarized"}
+#: Variant modes references can be sampled in (the suffix after the backend).
+_MODES = ("spectral_polarized", "mono_polarized", "spectral", "mono", "rgb")
+#: Wavelengths (nm) spectral samples are integrated over, 5 nm apart.
+WAVELENGTHS = tuple(float(w) for w in range(360, 831, 5))
 
 
 def parse_reference(text: str) -> dict:
@@ -67,6 +94,8 @@ def check_reference(reference) -> dict:
     if reference.get("alpha_u", 1) != reference.get("alpha_v", reference.get("alpha_u", 1)):
         raise UserError("reference: anisotropic roughness (alpha_u != alpha_v) is not supported: "
                         "the sample set assumes an isotropic BSDF")
+    if kind == "merl":
+        _check_merl_filename(reference)
     material = reference.get("material")
     if material is not None:
         from pbrmodels.ior import check_conductor_material
@@ -80,14 +109,86 @@ def check_reference(reference) -> dict:
     return reference
 
 
+def _check_merl_filename(reference: dict) -> None:
+    """A ``merl`` reference names an existing MERL file (read lazily)."""
+    filename = reference.get("filename")
+    if not isinstance(filename, str) or not filename:
+        raise UserError('reference: a "merl" reference needs "filename", the path of a MERL .binary file')
+    path = Path(filename)
+    if not path.exists():
+        raise UserError(f"MERL file {filename!r}: no such file")
+    if path.is_dir():
+        raise UserError(f"MERL file {filename!r} is a folder, not a MERL .binary file")
+
+
+def is_merl(reference: dict) -> bool:
+    """Whether ``reference`` is a MERL table (``{"type": "merl", ...}``)."""
+    return reference.get("type") == "merl"
+
+
+def merl_data(reference: dict):
+    """The :class:`~pbrmodels.measured.MerlData` of a ``merl`` reference,
+    read once per file version (path, size, modification time)."""
+    try:
+        key = _file_identity(reference)
+    except OSError:
+        key = (str(Path(reference["filename"]).resolve()), -1, -1)
+    return _read_merl(key)
+
+
+@functools.lru_cache(maxsize=2)
+def _read_merl(key):
+    from pbrmodels.measured import read_merl
+
+    return read_merl(key[0])
+
+
+def split_variant(variant: str) -> tuple[str, str]:
+    """(backend, mode) of a Mitsuba variant name: ``"llvm_ad_rgb"`` →
+    ``("llvm_ad", "rgb")``."""
+    for mode in _MODES:
+        if variant.endswith("_" + mode):
+            return variant[: -len(mode) - 1], mode
+    raise UserError(f"unknown Mitsuba variant {variant!r}")
+
+
+def sampling_variant(reference: dict, variant: str = DEFAULT_VARIANT) -> str:
+    """The variant ``reference`` is sampled in when ``variant`` is asked for.
+
+    Most references are sampled in ``variant`` itself (RGB, spectral or
+    polarized spectral). Mitsuba's ``measured`` needs a spectral variant and
+    ``measured_polarized`` a polarized spectral one: an RGB ``variant`` is
+    replaced by its counterpart with the same backend; a variant of another
+    mode raises a one-line :class:`UserError` naming the variant that works.
+    """
+    backend, mode = split_variant(variant)
+    need = SPECTRAL_ONLY.get(reference.get("type"))
+    if need is None:
+        if mode.startswith("mono"):
+            raise UserError(f"references are sampled in an RGB or spectral variant, not {variant!r}; "
+                            f"use --variant {backend}_rgb")
+        return variant
+    target = variant if mode == need else f"{backend}_{need}"
+    if mode not in ("rgb", need):
+        raise UserError(f"reference type {reference['type']!r} evaluates only in {need.replace('_', ' ')} "
+                        f"variants, not in {variant!r}: use --variant {target}")
+    import mitsuba as mi
+
+    if target not in mi.variants():
+        raise UserError(f"reference type {reference['type']!r} needs the Mitsuba variant {target!r}, "
+                        "which this Mitsuba build does not have")
+    return target
+
+
 def activate(variant: str) -> None:
     """Make ``variant`` active (LLVM checked, plugins registered) if it is not."""
     import mitsuba as mi
 
     import pbrmodels
 
-    if not variant.endswith("_rgb"):
-        raise UserError(f"references are sampled in an RGB variant, got {variant!r}")
+    _, mode = split_variant(variant)
+    if mode.startswith("mono"):
+        raise UserError(f"references are sampled in an RGB or spectral variant, got {variant!r}")
     if mi.variant() != variant:
         try:
             pbrmodels.set_variant(variant)
@@ -101,6 +202,9 @@ def load_bsdf(reference: dict, variant: str = DEFAULT_VARIANT):
     import mitsuba as mi
 
     check_reference(reference)
+    variant = sampling_variant(reference, variant)
+    if is_merl(reference):
+        merl_data(reference)  # the reader's one-line errors, before Mitsuba's
     activate(variant)
     try:
         bsdf = mi.load_dict(dict(reference))
@@ -120,18 +224,83 @@ def _mitsuba_message(error: Exception) -> str:
     return text.replace('dictionary node "root": ', "")
 
 
-def eval_bsdf(bsdf, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
-    """BRDF values f(wi, wo) = eval / cos θo, (N, 3) float64, for local
-    directions (N, 3); zero where either is below the surface."""
+@functools.lru_cache(maxsize=None)
+def _srgb_weights() -> np.ndarray:
+    """(3, L) weights w such that linear sRGB = Σ_λ w(λ) S(λ) for a
+    reflectance spectrum S sampled at :data:`WAVELENGTHS`: XYZ = Σ S x̄ D65 /
+    Σ ȳ D65 (CIE 1931 2°, so that S = 1 is the white Y = 1), then sRGB."""
+    import colour
+
+    shape = colour.SpectralShape(WAVELENGTHS[0], WAVELENGTHS[-1], 5)
+    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"].copy().align(shape).values
+    d65 = colour.SDS_ILLUMINANTS["D65"].copy().align(shape).values
+    weights = (cmfs * d65[:, None]) / np.sum(cmfs[:, 1] * d65)
+    return colour.RGB_COLOURSPACES["sRGB"].matrix_XYZ_to_RGB @ weights.T
+
+
+def spectra_to_linear_srgb(spectra: np.ndarray) -> np.ndarray:
+    """Reflectance-like spectra (..., L) at :data:`WAVELENGTHS` to linear
+    sRGB (..., 3): CIE 1931 2° observer, illuminant D65, no chromatic
+    adaptation (D65 is sRGB's white), so a flat spectrum s gives (s, s, s)."""
+    return np.asarray(spectra, dtype=np.float64) @ _srgb_weights().T
+
+
+#: Lanes per spectral evaluation kernel (pairs × wavelength groups).
+_SPECTRAL_LANES = 1 << 21
+
+
+def _eval_lanes(bsdf, wi: np.ndarray, wo: np.ndarray, wavelengths: np.ndarray | None = None) -> np.ndarray:
+    """One ``bsdf.eval`` over lanes of float32 pairs, (N, C) float64: C = 3
+    (RGB), 1 (mono) or 4 (the lane's ``wavelengths``, (N, 4) nm); a Mueller
+    matrix reduced to its M00, the response to unpolarized light."""
     import drjit as dr
+    import mitsuba as mi
+
+    si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
+    si.wi = mi.Vector3f(wi[:, 0], wi[:, 1], wi[:, 2])
+    if mi.is_polarized:
+        # Stokes frames are built from the shading frame: give it the normal.
+        si.sh_frame = mi.Frame3f(mi.Vector3f(0.0, 0.0, 1.0))
+        si.n = mi.Vector3f(0.0, 0.0, 1.0)
+    if wavelengths is not None:
+        si.wavelengths = type(si.wavelengths)(*(mi.Float(np.ascontiguousarray(wavelengths[:, k], np.float32))
+                                                for k in range(4)))
+    value = bsdf.eval(mi.BSDFContext(), si, mi.Vector3f(wo[:, 0], wo[:, 1], wo[:, 2]))
+    array = np.array(value, dtype=np.float64)
+    if mi.is_polarized:
+        array = array[0, 0]
+    return array.reshape(-1, len(wi)).T
+
+
+def eval_bsdf(bsdf, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+    """BRDF values f(wi, wo) = eval / cos θo, (N, 3) float64 linear RGB, for
+    local directions (N, 3); zero where either is below the surface.
+
+    In spectral variants every pair is evaluated at :data:`WAVELENGTHS`
+    (four per lane, Mitsuba's wavelength sample size; the pairs are repeated
+    once per group of four, so that one kernel evaluates them all) and
+    reduced by :func:`spectra_to_linear_srgb`; in polarized variants the
+    value is the Mueller matrix's M00.
+    """
     import mitsuba as mi
 
     wi = np.asarray(wi, dtype=np.float32)
     wo = np.asarray(wo, dtype=np.float32)
-    si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
-    si.wi = mi.Vector3f(wi[:, 0], wi[:, 1], wi[:, 2])
-    value = bsdf.eval(mi.BSDFContext(), si, mi.Vector3f(wo[:, 0], wo[:, 1], wo[:, 2]))
-    value = np.array(value, dtype=np.float64).reshape(-1, len(wi)).T
+    if not mi.is_spectral:
+        value = _eval_lanes(bsdf, wi, wo)
+    else:
+        lambdas = np.asarray(WAVELENGTHS)
+        groups = -(-len(lambdas) // 4)
+        padded = np.concatenate([lambdas, np.full(4 * groups - len(lambdas), lambdas[-1])]).reshape(groups, 4)
+        step = max(1, _SPECTRAL_LANES // groups)
+        spectra = np.empty((len(wi), 4 * groups))
+        for lo in range(0, len(wi), step):
+            n = min(step, len(wi) - lo)
+            lanes = np.repeat(padded, n, axis=0)  # group-major: (groups·n, 4)
+            value = _eval_lanes(bsdf, np.tile(wi[lo:lo + n], (groups, 1)), np.tile(wo[lo:lo + n], (groups, 1)),
+                                lanes)
+            spectra[lo:lo + n] = value.reshape(groups, n, 4).transpose(1, 0, 2).reshape(n, 4 * groups)
+        value = spectra_to_linear_srgb(spectra[:, : len(lambdas)])
     if value.shape[1] == 1:
         value = np.repeat(value, 3, axis=1)
     cos_o = wo[:, 2].astype(np.float64)
@@ -141,10 +310,23 @@ def eval_bsdf(bsdf, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
 
 def sample_reference(reference: dict, directions: DirectionSet, variant: str = DEFAULT_VARIANT,
                      *, use_cache: bool = True) -> np.ndarray:
-    """f of ``reference`` at ``directions``, (N, 3) float64, from the cache
-    when it holds it (keyed by the reference, variant and sample-set version)."""
+    """f of ``reference`` at ``directions``, (N, 3) float64 linear RGB.
+
+    A ``merl`` reference on the measured set (``directions.bins``) gives its
+    table's values, NaN in the bins it did not measure. Anything else is
+    evaluated with Mitsuba in :func:`sampling_variant` and cached on disk
+    (keyed by the reference, a MERL file's size and modification time, the
+    variant and the sample-set version); Mitsuba returning NaN or Inf is a
+    :class:`UserError`.
+    """
     check_reference(reference)
-    key = cache.reference_key(reference, variant, f"{directions.name}-{directions.version}")
+    if is_merl(reference) and directions.bins is not None:
+        data = merl_data(reference)
+        f = data.f.reshape(-1, 3)[directions.bins]
+        return np.where(data.valid.reshape(-1)[directions.bins][:, None], f, np.nan)
+    variant = sampling_variant(reference, variant)
+    identity = dict(reference, _file=list(_file_identity(reference))) if is_merl(reference) else reference
+    key = cache.reference_key(identity, variant, f"{directions.name}-{directions.version}")
     if use_cache:
         hit = cache.load(key, len(directions))
         if hit is not None:
@@ -155,6 +337,12 @@ def sample_reference(reference: dict, directions: DirectionSet, variant: str = D
     if use_cache:
         cache.store(key, f, reference, variant, f"{directions.name}-{directions.version}")
     return f
+
+
+def _file_identity(reference: dict) -> tuple:
+    path = Path(reference["filename"]).resolve()
+    stat = path.stat()
+    return str(path), stat.st_size, stat.st_mtime_ns
 
 
 # --------------------------------------------------------------------------
@@ -199,6 +387,8 @@ def reference_fresnel(reference: dict, variant: str = DEFAULT_VARIANT) -> Fresne
     ``dielectric``, ``roughplastic``, ``plastic``): the relative index
     ``eta`` the plugin computed from ``int_ior``/``ext_ior``.
     """
+    if is_merl(reference) or reference.get("type") in SPECTRAL_ONLY:
+        return Fresnel("none")  # a table has no Fresnel term to borrow
     import mitsuba as mi
 
     from pbrmodels.ior import conductor_rgb

@@ -24,6 +24,11 @@ Phases of one fit
    values (:data:`GRID_RANGE`).
 2. *Starts*: its :data:`N_STARTS` lowest local minima.
 3. *Polish*: LM from each start; the lowest loss is kept.
+4. *Polish on every pair* (sets larger than :data:`SEARCH_PAIRS`, the
+   measured set of a MERL table): phases 1–3 run on every k-th pair only,
+   then one LM run on the whole set starts from their best result. The
+   fit is the whole set's; the search costs a fraction of it. ``starts``
+   then lists the losses of phase 3 (on the subset).
 
 References run in chunks of fixed size ``chunk`` (padded), and sample sets
 are padded to a multiple of :data:`PAIR_BUCKET` pairs with zero weights, so
@@ -47,6 +52,12 @@ from pbrmodels.fits.models import FitModel
 
 #: References per compiled batch.
 CHUNK = 4
+#: Sample sets with more pairs than this (the measured set) run one
+#: reference per batch: padding a batch would multiply the work.
+LARGE_SET = 200_000
+#: Phases 1–3 (grid and starts) see about this many pairs at most: every
+#: k-th pair of a larger set; phase 4 polishes on the whole set.
+SEARCH_PAIRS = 32_768
 #: Sample sets are padded (zero weight) to a multiple of this many pairs,
 #: so that sets of similar size share one compiled solver.
 PAIR_BUCKET = 3072
@@ -201,6 +212,15 @@ def _lowest_minima(values, count: int):
     return jnp.where(jnp.isfinite(score[order]), order, order[0])
 
 
+def fit_weight(problem, shared):
+    """The loss weights of one reference: the set's ``fit_weight`` times the
+    reference's ``mask`` (0 where it has no sample, e.g. a bin a MERL file
+    did not measure), if it has one."""
+    if "mask" in problem:
+        return shared["fit_weight"] * problem["mask"]
+    return shared["fit_weight"]
+
+
 def make_residuals(model: FitModel, loss: str, conserve_energy: bool = False):
     """``(full_params, residuals)`` of the variable-projection problem:
     ``full_params(y, problem, shared)`` gives the model's parameters (θ from
@@ -211,7 +231,7 @@ def make_residuals(model: FitModel, loss: str, conserve_energy: bool = False):
     def projected(y, problem, shared):
         p = model.constrain(y)
         diffuse, lobe = model.bases(p, shared["wi"], shared["wo"], problem["fresnel"])
-        kd, ks = project(loss, diffuse, lobe, problem["rho"], shared["cos_o"], shared["fit_weight"],
+        kd, ks = project(loss, diffuse, lobe, problem["rho"], shared["cos_o"], fit_weight(problem, shared),
                          conserve_energy=conserve_energy, fixed_ks=model.fixed_ks)
         # f = kd·diffuse + ks·lobe is the model's formula (linear in kd, ks).
         f = kd * diffuse if lobe is None else kd * diffuse + ks * lobe
@@ -223,7 +243,7 @@ def make_residuals(model: FitModel, loss: str, conserve_energy: bool = False):
     def residuals(y, args):
         problem, shared = args
         _, f = projected(y, problem, shared)
-        return residual_fn(f, problem["rho"], shared["cos_o"], shared["fit_weight"])
+        return residual_fn(f, problem["rho"], shared["cos_o"], fit_weight(problem, shared))
 
     return full_params, residuals
 
@@ -253,16 +273,38 @@ def scaled(residuals, scale):
     return lambda z, args: residuals(jax.tree.map(jnp.divide, z, scale), args)
 
 
+def _every(problem, shared, stride: int):
+    """Every ``stride``-th pair of a problem and its shared data."""
+    problem = dict(problem, rho=problem["rho"][::stride],
+                   **({"mask": problem["mask"][::stride]} if "mask" in problem else {}))
+    return problem, {k: v[::stride] for k, v in shared.items()}
+
+
 @functools.lru_cache(maxsize=None)
-def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_steps: int = MAX_STEPS):
+def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_steps: int = MAX_STEPS,
+                 stride: int = 1):
     """The jitted, vmapped solver for ``model`` and ``loss``:
-    ``solver(problems {rho (B, N, 3), fresnel …}, shared)``."""
+    ``solver(problems {rho (B, N, 3), fresnel …}, shared)``.
+
+    ``stride`` > 1 (large sample sets): phases 1–3 run on every
+    ``stride``-th pair, and a last LM run on every pair starts from their
+    best result (phase 4), so the fit is the full set's while the search
+    for starting points costs a fraction of it."""
     full_params, residuals = make_residuals(model, loss, conserve_energy)
     solver = lm_solver()
     grid = _shape_grid(model)
 
+    def polish(y0, args):
+        scale = unknown_scales(residuals, y0, args)
+        sol = optx.least_squares(scaled(residuals, scale), solver, jax.tree.map(jnp.multiply, y0, scale),
+                                 args=args, max_steps=max_steps, throw=False)
+        y = jax.tree.map(jnp.divide, sol.value, scale)
+        r = residuals(y, args)
+        return y, jnp.sum(r * r), sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
+
     def one(problem, shared):
         args = (problem, shared)
+        search = args if stride == 1 else _every(problem, shared, stride)
         dtype = problem["rho"].dtype
         if model.shape is None:
             # Lambert: nothing nonlinear, the projection is the fit.
@@ -274,33 +316,31 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
         else:
             # -- 1. grid over the shape parameter ------------------------------
             values = jnp.asarray(grid, dtype=dtype)
-            curve = jax.lax.map(lambda s: jnp.sum(jnp.square(residuals(model.initial(s, dtype), args))),
+            curve = jax.lax.map(lambda s: jnp.sum(jnp.square(residuals(model.initial(s, dtype), search))),
                                 values, batch_size=8)
             curve = jnp.where(jnp.isfinite(curve), curve, jnp.inf)
             # -- 2. starting points --------------------------------------------
             starts = values[_lowest_minima(curve, N_STARTS)]
-
             # -- 3. LM polish from each ----------------------------------------
-            def polish(s):
-                y0 = model.initial(s, dtype)
-                scale = unknown_scales(residuals, y0, args)
-                sol = optx.least_squares(scaled(residuals, scale), solver, jax.tree.map(jnp.multiply, y0, scale),
-                                         args=args, max_steps=max_steps, throw=False)
-                y = jax.tree.map(jnp.divide, sol.value, scale)
-                r = residuals(y, args)
-                return y, jnp.sum(r * r), sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
-
-            ys, start_losses, start_ok, all_steps = jax.vmap(polish)(starts)
+            ys, start_losses, start_ok, all_steps = jax.vmap(
+                lambda s: polish(model.initial(s, dtype), search))(starts)
             start_losses = jnp.where(jnp.isfinite(start_losses), start_losses, jnp.inf)
             best = jnp.argmin(start_losses)
-            best_p = full_params(jax.tree.map(lambda a: a[best], ys), problem, shared)
+            y_best = jax.tree.map(lambda a: a[best], ys)
             loss_value, ok, steps = start_losses[best], start_ok[best], all_steps[best]
+            if stride > 1:
+                # -- 4. LM on every pair from the best of phase 3 -------------------
+                y_best, loss_value, ok, steps = polish(y_best, args)
+            best_p = full_params(y_best, problem, shared)
         f = model.brdf(best_p, shared["wi"], shared["wo"], problem["fresnel"])
-        rms, worst = relative_errors(f, problem["rho"], shared["cos_o"], shared["weight"])
-        inside = shared["fit_weight"] > 0
+        sampled = problem.get("mask", jnp.ones_like(shared["weight"]))
+        rms, worst = relative_errors(jnp.where(sampled[:, None] > 0, f, 0.0), problem["rho"], shared["cos_o"],
+                                     shared["weight"] * sampled)
+        weights = fit_weight(problem, shared)
+        inside = weights > 0
         rms_fit, worst_fit = relative_errors(jnp.where(inside[:, None], f, 0.0),
                                              jnp.where(inside[:, None], problem["rho"], 0.0),
-                                             shared["cos_o"], shared["fit_weight"])
+                                             shared["cos_o"], weights)
         return {"params": best_p, "loss": loss_value, "ok": ok, "steps": steps, "rms": rms, "max": worst,
                 "rms_fitted": rms_fit, "max_fitted": worst_fit,
                 "starts": starts, "start_losses": start_losses, "start_ok": start_ok}
@@ -327,8 +367,12 @@ def _padded(array: np.ndarray, count: int, zero: bool) -> np.ndarray:
 
 def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: DirectionSet, *,
           loss: str = "ngan", max_theta_deg: float = MAX_THETA_DEG, conserve_energy: bool = False,
-          chunk: int = CHUNK, progress=None) -> list[Solution]:
+          chunk: int | None = None, progress=None) -> list[Solution]:
     """Fit ``model`` to B references sampled as ``rhos`` (B, N, 3).
+
+    NaN samples (a bin a MERL file did not measure) are left out of the
+    loss and the errors. References run ``chunk`` at a time (default
+    :data:`CHUNK`, or one for sets larger than :data:`LARGE_SET` pairs).
 
     ``fresnels`` holds each reference's fixed Fresnel data (``eta``, ``k``
     arrays; empty dicts where the mode needs none). Directions beyond
@@ -342,10 +386,17 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
         raise ValueError(f"max_theta_deg must be in (0, 90], got {max_theta_deg}")
     count = len(rhos)
     pairs = -(-len(directions) // PAIR_BUCKET) * PAIR_BUCKET
-    rhos = [_padded(np.asarray(r), pairs, zero=False) for r in rhos]
+    # Samples that are NaN (not measured) get zero weight through a mask.
+    masks = [np.all(np.isfinite(np.asarray(r)), axis=1) for r in rhos]
+    masked = not all(m.all() for m in masks)
+    rhos = [_padded(np.where(m[:, None], np.asarray(r), 0.0), pairs, zero=False) for r, m in zip(rhos, masks)]
+    masks = [_padded(m.astype(np.float64), pairs, zero=True) for m in masks]
+    if chunk is None:
+        chunk = CHUNK if pairs <= LARGE_SET else 1
     outputs = []
     with jax.enable_x64(True):
-        solver = batch_solver(model, loss, bool(conserve_energy))
+        stride = max(1, pairs // SEARCH_PAIRS)
+        solver = batch_solver(model, loss, bool(conserve_energy), MAX_STEPS, stride)
         shared = {k: jnp.asarray(_padded(v, pairs, zero=k.endswith("weight")), dtype=jnp.float64)
                   for k, v in shared_data(directions, max_theta_deg).items()}
         for lo in range(0, count, chunk):
@@ -356,6 +407,8 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
                 "fresnel": jax.tree.map(lambda *xs: jnp.asarray(np.stack(xs), dtype=jnp.float64),
                                         *[fresnels[b] for b in block]),
             }
+            if masked:
+                batch["mask"] = jnp.asarray(np.stack([masks[b] for b in block]), dtype=jnp.float64)
             outputs.append(jax.tree.map(np.asarray, solver(batch, shared)))
             if progress is not None:
                 progress(min(count, lo + chunk) - lo)

@@ -41,6 +41,10 @@ def add_arguments(parser):
                              "as Ngan et al.; 90 keeps them all)")
     parser.add_argument("--conserve-energy", action="store_true",
                         help="bound kd + ks <= 1 per channel (kd, ks are always in [0, 1])")
+    parser.add_argument("--sample-set", choices=("default", "measured"),
+                        help="direction pairs the fit compares at: the documented default set, or the MERL "
+                             "table's own bins (solid-angle weights, θ < --max-theta; the default for a "
+                             '"merl" reference)')
     parser.add_argument("--plot", metavar="LOBES.png", help="plot reference and fit in the plane of incidence")
     parser.add_argument("--verify", metavar="DIR",
                         help="render the material preview with reference and fit into DIR "
@@ -97,7 +101,7 @@ def run(args) -> int:
     from pbrmodels.atomic import atomic_path, ensure_writable
     from pbrmodels.errors import UserError
     from pbrmodels.fits.fitting import FitWarning, check_model, fit
-    from pbrmodels.fits.reference import load_bsdf, parse_reference
+    from pbrmodels.fits.reference import is_merl, load_bsdf, merl_data, parse_reference
 
     # -- everything a user can get wrong, before any work ---------------------
     check_model(args.model)
@@ -123,14 +127,17 @@ def run(args) -> int:
         ensure_writable(args.plot)
     if args.verify:
         ensure_writable(args.verify, directory=True)
-    check_has_lobe(load_bsdf(reference, args.variant), reference)  # unknown plugin types, bad values
+    if is_merl(reference):
+        merl_data(reference)  # the MERL reader's one-line errors (truncated, wrong header, NaN ...)
+    else:
+        check_has_lobe(load_bsdf(reference, args.variant), reference)  # unknown plugin types, bad values
 
     # -- fit ---------------------------------------------------------------------
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FitWarning)
         result = fit(args.model, reference, loss=args.loss, fit_fresnel=args.fit_fresnel,
                      max_theta_deg=args.max_theta, conserve_energy=args.conserve_energy,
-                     variant=args.variant)
+                     variant=args.variant, sample_set=args.sample_set)
     for warning in caught:
         if issubclass(warning.category, FitWarning):
             print(f"pbrmodels fit: warning: the fit did not converge in {result['steps']} steps; "
