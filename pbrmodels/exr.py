@@ -9,6 +9,7 @@ the header as strings under ``pbrmodels:<key>``.
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import os
 import sys
@@ -123,19 +124,22 @@ def _library_output():
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):
             stream.flush()
+    python_level = io.StringIO()  # the binding also warns through sys.stdout
     with tempfile.TemporaryFile() as sink:
         saved = [os.dup(1), os.dup(2)]
         try:
             os.dup2(sink.fileno(), 1)
             os.dup2(sink.fileno(), 2)
-            yield captured
+            with contextlib.redirect_stdout(python_level), contextlib.redirect_stderr(python_level):
+                yield captured
         finally:
             os.dup2(saved[0], 1)
             os.dup2(saved[1], 2)
             for fd in saved:
                 os.close(fd)
             sink.seek(0)
-            captured.text = sink.read().decode("utf-8", "replace").strip()
+            text = sink.read().decode("utf-8", "replace").strip() + "\n" + python_level.getvalue()
+            captured.text = text.strip()
 
 
 def _stack(channels: dict[str, np.ndarray]) -> np.ndarray:

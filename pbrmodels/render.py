@@ -194,12 +194,17 @@ def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None =
     check_max_spp(spp, "spp")
     scene, integrator = _prepare(scene, variant, integrator, parameters)
     spp = spp if spp is not None else int(scene.sensors()[0].sampler().sample_count())
-    check_render(*scene.sensors()[0].film().crop_size(), spp, channels=5 + len(integrator.aov_names()),
+    check_render(*scene.sensors()[0].film().crop_size(), spp, channels=5 + _aov_count(integrator),
                  passes=False)  # sizes known only now (an XML film after -D resx=...)
     start = time.perf_counter()
     array = np.array(mi.render(scene, integrator=integrator, spp=spp, seed=seed), dtype=np.float32)
     return array, _metadata(scene, integrator, array, spp=spp, seed=seed, passes=1,
                             seconds=time.perf_counter() - start)
+
+
+def _aov_count(integrator) -> int:
+    """Extra channels ``integrator`` adds to a render (0 without an integrator)."""
+    return len(integrator.aov_names()) if integrator is not None else 0
 
 
 def _prepare(scene, variant, integrator, parameters):
@@ -375,7 +380,7 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     passes = DEFAULT_PASSES if target_error is None else TARGET_PASSES
     plan = PassPlan(seed=int(seed), max_spp=total,
                     pass_spp=pass_spp or pass_spp_for(total, width * height, passes=passes, pass_samples=PASS_SAMPLES))
-    check_render(width, height, total, channels=5 + len(loaded_integrator.aov_names()))
+    check_render(width, height, total, channels=5 + _aov_count(loaded_integrator))
     rule = StoppingRule(target_error=target_error, max_time=max_time)
 
     # ---------------------------------------------------- the task

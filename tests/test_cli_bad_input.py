@@ -1,0 +1,301 @@
+"""Every command fails cleanly on bad input (the README's "Bad input" promise).
+
+A table of bad inputs over every CLI command, run in-process through
+:func:`pbrmodels.cli.main`: each must exit with status 2, print exactly one
+line on standard error (no traceback), nothing on standard output, leave no
+file or folder behind, and not hang. Then hypothesis fuzzes the numeric
+options of ``render``, ``fit``, ``halftone`` and ``compare`` with the same
+property, and a few real subprocesses check what only a process shows: an
+``LLVMVersionError``, OpenEXR's noise on the file descriptors, an internal
+error's traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pbrmodels import cli
+from pbrmodels.exr import write_exr
+from pbrmodels.scene_library import DATA_SCENES
+
+#: A bad input fails while checking its input: seconds at most, even on a busy machine.
+HANG_LIMIT_S = 60.0
+
+CORNELL = str(DATA_SCENES / "cornell_box.xml")
+
+
+# ---------------------------------------------------------------- inputs
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory) -> dict[str, str]:
+    """Input files the bad inputs refer to (outside the folder each case watches)."""
+    root = tmp_path_factory.mktemp("inputs")
+    rng = np.random.default_rng(0)
+    write_exr(root / "ok.exr", rng.random((8, 8, 3)))
+    write_exr(root / "other_size.exr", rng.random((4, 8, 3)))
+    data = (root / "ok.exr").read_bytes()
+    (root / "truncated.exr").write_bytes(data[: len(data) // 2])
+    (root / "text.exr").write_text("not an image\n")
+    from PIL import Image
+
+    Image.fromarray((rng.random((8, 8, 3)) * 255).astype(np.uint8)).save(root / "ok.png")
+    film = ('<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="{w}"/>'
+            '<integer name="height" value="{h}"/></film></sensor>')
+    xml = {
+        "unreferenced.xml": '<bsdf type="diffuse"><float name="foo" value="1"/></bsdf>',
+        "plugin_error.xml": '<bsdf type="phong"><float name="n" value="-1"/></bsdf>',
+        "huge_film.xml": film.format(w=100000, h=100000),
+        "malformed.xml": "<shape type='sphere'>",
+    }
+    for name, body in xml.items():
+        (root / name).write_text(f"<scene version='3.0.0'>{body}</scene>")
+    (root / "sweep_malformed.json").write_text("{not json")
+    (root / "sweep_bad_model.json").write_text(json.dumps({"models": ["gouraud"], "references": [{}]}))
+    (root / "a_file").write_text("")
+    return {p.name: str(p) for p in root.iterdir()}
+
+
+def _table():
+    """(id, argv with {name} placeholders for the input files, words the error must contain)."""
+    huge = str(10**12)
+    return [
+        # ---- the command line itself
+        ("no-command", [], "required: COMMAND"),
+        ("unknown-command", ["rendr"], "invalid choice"),
+        # ---- render: numbers
+        ("render-spp-text", ["render", "cornell_box", "--spp", "abc"], "invalid int value"),
+        ("render-spp-zero", ["render", "cornell_box", "--spp", "0"], "--spp must be a positive integer"),
+        ("render-spp-absurd", ["render", "cornell_box", "--spp", huge], "--spp must be an integer in [1,"),
+        ("render-seed-negative", ["render", "cornell_box", "--seed", "-1"], "--seed must be an integer in [0,"),
+        ("render-seed-2^32", ["render", "cornell_box", "--seed", str(2**32)], "--seed"),
+        ("report-like-seed-previews", ["render", "--seed", str(2**40)], "--seed"),
+        ("render-resolution-absurd", ["render", "cornell_box", "--resolution", "100000", "100000"],
+         "--resolution width must be an integer in [1, 65536]"),
+        ("render-resolution-memory", ["render", "cornell_box", "--resolution", "60000", "60000"], "GiB"),
+        ("render-resolution-zero", ["render", "--resolution", "0", "5"], "--resolution width must be a positive"),
+        ("render-define-huge", ["render", "cornell_box", "-D", "resx=100000", "-D", "resy=100000"], "-D resx"),
+        ("render-define-text", ["render", "cornell_box", "-D", "resx=wide"], "-D resx must be an integer"),
+        ("render-define-spp", ["render", "cornell_box", "-D", f"spp={huge}"], "-D spp"),
+        # ---- render: scenes, plugins, outputs
+        ("render-film-huge", ["render", "{huge_film.xml}"], "film width"),
+        ("render-unreferenced", ["render", "{unreferenced.xml}"], 'plugin "diffuse" has no parameter "foo"'),
+        ("render-plugin-error", ["render", "{plugin_error.xml}"], "phong: parameter 'n' = -1.0 is outside"),
+        ("render-malformed-xml", ["render", "{malformed.xml}"], "cannot load scene"),
+        ("render-no-scene", ["render", "no_such_scene"], "no_such_scene"),
+        ("render-bad-variant", ["render", "cornell_box", "--variant", "cuda_nope"], "unknown variant"),
+        ("render-integrator-json", ["render", "cornell_box", "--integrator", "{oops"], "not valid JSON"),
+        ("render-unwritable-proc", ["render", "cornell_box", "--out", "/proc/x.exr"], "virtual file system"),
+        ("render-out-under-file", ["render", "cornell_box", "--out", "{a_file}/x.exr"], "is a file, not a folder"),
+        # ---- halftone
+        ("halftone-missing", ["halftone", "nope.png", "--out", "o.png"], "nope.png"),
+        ("halftone-not-image", ["halftone", "{text.exr}", "--out", "o.png"], "cannot read EXR"),
+        ("halftone-truncated", ["halftone", "{truncated.exr}", "--out", "o.png"], "truncated or corrupt"),
+        ("halftone-levels", ["halftone", "{ok.png}", "--levels", "1", "--out", "o.png"], "--levels"),
+        ("halftone-seed", ["halftone", "{ok.png}", "--seed", str(2**32), "--out", "o.png"], "--seed"),
+        ("halftone-size-absurd", ["halftone", "{ok.png}", "--method", "blue-noise", "--size", "100000",
+                                  "--out", "o.png"], "--size must be an integer in [2, 256]"),
+        ("halftone-ppd", ["halftone", "{ok.png}", "--pixels-per-degree", "1e300", "--out", "o.png"],
+         "--pixels-per-degree"),
+        ("halftone-method", ["halftone", "{ok.png}", "--method", "nope", "--out", "o.png"], "unknown method"),
+        ("halftone-nothing", ["halftone", "{ok.png}"], "nothing to write"),
+        ("halftone-jpg", ["halftone", "{ok.png}", "--out", "o.jpg"], "must name a .png"),
+        ("halftone-proc", ["halftone", "{ok.png}", "--out", "/proc/o.png"], "cannot write"),
+        # ---- compare
+        ("compare-missing", ["compare", "nope.exr", "{ok.exr}"], "no such EXR file"),
+        ("compare-truncated", ["compare", "{truncated.exr}", "{ok.exr}"], "truncated or corrupt"),
+        ("compare-sizes", ["compare", "{ok.exr}", "{other_size.exr}"], "size"),
+        ("compare-max-de-zero", ["compare", "{ok.exr}", "{ok.exr}", "--max-delta-e", "0"], "--max-delta-e"),
+        ("compare-max-de-nan", ["compare", "{ok.exr}", "{ok.exr}", "--max-delta-e", "nan"], "--max-delta-e"),
+        ("compare-out-jpg", ["compare", "{ok.exr}", "{ok.exr}", "--out", "d.jpg"], "PNG"),
+        ("compare-out-proc", ["compare", "{ok.exr}", "{ok.exr}", "--out", "/proc/d.png"], "cannot write"),
+        # ---- report
+        ("report-unknown-scene", ["report", "--out", "r", "--scene", "no_such"], "unknown scene"),
+        ("report-seed", ["report", "--out", "r", "--seed", "-5"], "--seed"),
+        ("report-seed-2^32", ["report", "--out", "r", "--seed", str(2**32)], "--seed"),
+        ("report-quality", ["report", "--out", "r", "--quality", "best"], "invalid choice"),
+        ("report-proc", ["report", "--out", "/proc/r", "--scene", "cornell_box"], "cannot write"),
+        # ---- fit
+        ("fit-model", ["fit", "gouraud", "--reference", '{"type": "diffuse"}', "--out", "f.json"], "gouraud"),
+        ("fit-json", ["fit", "phong", "--reference", "{nope", "--out", "f.json"], "malformed JSON"),
+        ("fit-dielectric", ["fit", "phong", "--reference", '{"type": "dielectric"}', "--out", "f.json"],
+         "no glossy lobe to fit"),
+        ("fit-conductor", ["fit", "blinnphong", "--reference", '{"type": "conductor"}', "--out", "f.json"],
+         "no glossy lobe to fit"),
+        ("fit-null", ["fit", "phong", "--reference", '{"type": "null"}', "--out", "f.json"], "no glossy lobe"),
+        ("fit-unknown-plugin", ["fit", "phong", "--reference", '{"type": "nosuch"}', "--out", "f.json"], "nosuch"),
+        ("fit-bad-alpha", ["fit", "phong", "--reference", '{"type": "roughconductor", "alpha": -1}',
+                           "--out", "f.json"], "alpha"),
+        ("fit-max-theta", ["fit", "phong", "--reference", '{"type": "diffuse"}', "--out", "f.json",
+                           "--max-theta", "100"], "--max-theta"),
+        ("fit-verify-spp", ["fit", "phong", "--reference", '{"type": "diffuse"}', "--out", "f.json",
+                            "--verify", "v", "--verify-spp", huge], "--verify-spp"),
+        ("fit-verify-resolution", ["fit", "phong", "--reference", '{"type": "diffuse"}', "--out", "f.json",
+                                   "--verify", "v", "--verify-resolution", "100000", "3"], "--verify-resolution"),
+        ("fit-fresnel-phong", ["fit", "phong", "--reference", '{"type": "diffuse"}', "--out", "f.json",
+                               "--fit-fresnel", "F0"], "torrance_sparrow only"),
+        ("fit-proc", ["fit", "phong", "--reference", '{"type": "diffuse"}', "--out", "/proc/f.json"],
+         "cannot write"),
+        # ---- fit-sweep
+        ("sweep-missing", ["fit-sweep", "--config", "nope.json", "--out", "s"], "nope"),
+        ("sweep-malformed", ["fit-sweep", "--config", "{sweep_malformed.json}", "--out", "s"], "malformed JSON"),
+        ("sweep-model", ["fit-sweep", "--config", "{sweep_bad_model.json}", "--out", "s"], "gouraud"),
+    ]
+
+
+TABLE = _table()
+
+
+def _fill(arg: str, files: dict[str, str]) -> str:
+    for name, path in files.items():
+        arg = arg.replace("{" + name + "}", path)
+    return arg
+
+
+def _snapshot(folder: Path) -> set[str]:
+    return {str(p.relative_to(folder)) for p in folder.rglob("*")}
+
+
+def run_bad(argv: list[str], capsys, folder: Path) -> tuple[int, str, str]:
+    """Run ``pbrmodels *argv`` in-process in ``folder``; check the promise; return (code, out, err)."""
+    before = _snapshot(folder)
+    start = time.monotonic()
+    code = cli.main(argv)
+    seconds = time.monotonic() - start
+    out, err = capsys.readouterr()
+    assert seconds < HANG_LIMIT_S, f"{argv}: took {seconds:.0f} s"
+    assert code == 2, f"{argv}: exit {code}\n{err}"
+    assert out == "", f"{argv}: printed on stdout: {out!r}"
+    assert err.count("\n") == 1 and err.endswith("\n"), f"{argv}: stderr is not one line: {err!r}"
+    assert "Traceback" not in err and err.startswith("pbrmodels"), err
+    assert _snapshot(folder) == before, f"{argv}: left {_snapshot(folder) - before}"
+    return code, out, err
+
+
+@pytest.mark.parametrize("argv, words", [pytest.param(a, w, id=i) for i, a, w in TABLE])
+def test_bad_input_one_line_exit_2_nothing_left(argv, words, files, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # relative outputs (and render's default out/) land in the watched folder
+    _, _, err = run_bad([_fill(a, files) for a in argv], capsys, tmp_path)
+    assert words in err, err
+
+
+def test_covers_every_command():
+    """The table has bad inputs for every command the CLI lists."""
+    commands = {argv[0] for _, argv, _ in TABLE if argv}
+    assert set(cli.COMMANDS) <= commands | {"validate"}, set(cli.COMMANDS) - commands
+
+
+def test_llvm_version_error_is_one_line(tmp_path, capsys, monkeypatch):
+    """A stock LLVM 15 would abort the process: one line, exit 2, nothing written."""
+    import pbrmodels.variant
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(pbrmodels.variant, "llvm_version", lambda: (15, 0, 7))
+    _, _, err = run_bad(["render", "cornell_box", "--out", str(tmp_path / "o" / "x.exr")], capsys, tmp_path)
+    assert "libLLVM 15.0.7" in err
+
+
+def test_existing_output_left_as_it_was(files, tmp_path, capsys, monkeypatch):
+    """A failing command leaves an existing output folder and its files untouched."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "index.html").write_text("the previous report")
+    run_bad(["report", "--out", "r", "--scene", "no_such"], capsys, tmp_path)
+    assert (tmp_path / "r" / "index.html").read_text() == "the previous report"
+
+
+# ---------------------------------------------------------------- fuzzing the numeric options
+
+#: Numbers as a user might type them: small, huge, negative, non-finite, not numbers.
+NUMBERS = st.one_of(
+    st.integers(min_value=0, max_value=64).map(str),  # in range for most options: the command goes on
+    st.floats(min_value=0.0, max_value=100.0).map(repr),
+    st.integers(min_value=-(2**70), max_value=2**70).map(str),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.sampled_from(["", "abc", "1e400", "-0", "0x10", "1_000", " 3", "nan", "inf", "-inf", "2**32"]),
+)
+
+FUZZ = settings(max_examples=15, deadline=None, suppress_health_check=list(HealthCheck))
+
+
+def _fuzz(argv, capsys, folder):
+    """The property: exit 0 or 2; on 2 the promise holds (one line, nothing on stdout, nothing left)."""
+    before = _snapshot(folder)
+    code = cli.main(argv)
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err, f"{argv}\n{err}"
+    assert code in (0, 2), f"{argv}: exit {code}\n{err}"
+    if code == 2:
+        assert out == "" and err.count("\n") == 1, f"{argv}: {out!r} {err!r}"
+        assert _snapshot(folder) == before, f"{argv}: left {_snapshot(folder) - before}"
+
+
+@FUZZ
+@given(option=st.sampled_from(["--spp", "--seed"]), value=NUMBERS, width=NUMBERS, height=NUMBERS)
+def test_fuzz_render_numbers(option, value, width, height, tmp_path_factory, capsys):
+    # --out names a PNG: with every number valid the command still stops (one line), before rendering
+    folder = tmp_path_factory.mktemp("fuzz_render")
+    _fuzz(["render", "cornell_box", option, value, "--resolution", width, height,
+           "--out", str(folder / "x.png")], capsys, folder)
+
+
+@FUZZ
+@given(max_theta=NUMBERS, spp=NUMBERS, width=NUMBERS, height=NUMBERS)
+def test_fuzz_fit_numbers(max_theta, spp, width, height, tmp_path_factory, capsys):
+    # an unknown reference plugin: valid numbers end at the reference check, before any fit
+    folder = tmp_path_factory.mktemp("fuzz_fit")
+    _fuzz(["fit", "phong", "--reference", '{"type": "nosuch"}', "--out", str(folder / "f.json"),
+           "--max-theta", max_theta, "--verify", str(folder / "v"), "--verify-spp", spp,
+           "--verify-resolution", width, height], capsys, folder)
+
+
+@FUZZ
+@given(method=st.sampled_from(["bayer", "blue-noise", "random", "floyd-steinberg"]),
+       levels=NUMBERS, size=NUMBERS, seed=NUMBERS, ppd=NUMBERS)
+def test_fuzz_halftone_numbers(method, levels, size, seed, ppd, files, tmp_path_factory, capsys):
+    folder = tmp_path_factory.mktemp("fuzz_halftone")
+    _fuzz(["halftone", files["ok.png"], "--method", method, "--levels", levels, "--size", size,
+           "--seed", seed, "--pixels-per-degree", ppd, "--out", str(folder / "h.png")], capsys, folder)
+
+
+@FUZZ
+@given(max_de=NUMBERS)
+def test_fuzz_compare_numbers(max_de, files, tmp_path_factory, capsys):
+    folder = tmp_path_factory.mktemp("fuzz_compare")
+    _fuzz(["compare", files["ok.exr"], files["ok.png"], "--max-delta-e", max_de,
+           "--out", str(folder / "d.png")], capsys, folder)
+
+
+# ---------------------------------------------------------------- what only a real process shows
+
+def _pbrmodels(*args, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pbrmodels.cli", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+
+def test_process_truncated_exr_keeps_openexr_quiet(files, tmp_path):
+    """OpenEXR prints chunk errors on fd 2 and a warning on fd 1: neither reaches the user."""
+    done = _pbrmodels("compare", files["truncated.exr"], files["ok.exr"], cwd=tmp_path)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.count("\n") == 1 and "truncated or corrupt" in done.stderr, done.stderr
+
+
+def test_process_internal_error_shows_its_traceback(tmp_path):
+    """A bug (not a user's mistake) is not hidden: traceback and exit 1."""
+    script = ("import sys, pbrmodels.cli as c, pbrmodels.commands.compare as m\n"
+              "def boom(args): raise ZeroDivisionError('a bug')\n"
+              "m.run = boom\nsys.exit(c.main(sys.argv[1:]))\n")
+    done = subprocess.run([sys.executable, "-c", script, "compare", "a", "b"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and "Traceback" in done.stderr and "ZeroDivisionError" in done.stderr
+    assert "internal error" in done.stderr.splitlines()[-1]
