@@ -46,55 +46,60 @@ def filled_table(data: measured.MerlData) -> np.ndarray:
     BRDF continuous there instead of dropping to 0 at a curve that no
     direction grid follows.
     """
-    f = np.where(data.valid[..., None], data.f, 0.0)
-    theta_d = np.arange(_N_D)[None, :, None]
-    last = np.maximum.accumulate(np.where(data.valid, theta_d, -1), axis=1)  # valid bin at or below
-    first = np.flip(np.minimum.accumulate(np.flip(np.where(data.valid, theta_d, _N_D), 1), axis=1), 1)
-    source = np.where(last >= 0, last, first)
-    has_source = source < _N_D
-    source = np.clip(source, 0, _N_D - 1)
-    filled = np.take_along_axis(f, source[..., None], axis=1)
-    return np.where(has_source[..., None], filled, 0.0).astype(np.float32)
+    table = data.table()
+    valid = data.valid
+    if valid.all():
+        return table
+    theta_d = np.arange(_N_D, dtype=np.int16)[None, :, None]
+    below = np.maximum.accumulate(np.where(valid, theta_d, -1), axis=1)  # nearest valid at or below
+    above = np.minimum.accumulate(np.where(valid, theta_d, _N_D)[:, ::-1], axis=1)[:, ::-1]
+    source = np.where(below >= 0, below, above)
+    hole = ~valid & (source < _N_D)
+    i_h, i_d, i_p = np.nonzero(hole)
+    table[i_h, i_d, i_p] = table[i_h, source[hole], i_p]
+    return table
 
 
-def padded_table(data: measured.MerlData) -> np.ndarray:
-    """The (90, 90, 182, 3) float32 texture data: :func:`filled_table`, with
-    the φd axis extended by one bin on each side (bin 179 before bin 0, bin
-    0 after bin 179), so that a clamp-mode texture lookup wraps φd with
-    period π."""
-    table = filled_table(data)
+def padded_table(table: np.ndarray) -> np.ndarray:
+    """The (90, 90, 182, 3) float32 texture data of a (90, 90, 180, 3) table
+    (:func:`filled_table`): the φd axis extended by one bin on each side (bin
+    179 before bin 0, bin 0 after bin 179), so that a clamp-mode texture
+    lookup wraps φd with period π."""
     return np.ascontiguousarray(np.concatenate([table[:, :, -1:], table, table[:, :, :1]], axis=2))
 
 
-def half_vector_distribution(data: measured.MerlData) -> tuple[np.ndarray, float]:
+def half_vector_distribution(table: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, float]:
     r"""The data's half-vector distribution: a pmf over the 90 θh bins, and the lobe's probability.
 
-    The luminance of f averaged over the bins with θd < 30° (measure
-    weighted, valid bins only) gives g(θh). Its minimum over θh ≤ 45° is
-    taken as the diffuse floor g₀ (beyond, Fresnel darkens a diffuse term
-    at grazing angles); the rest, g(θh) − g₀, is the glossy part. For a
-    microfacet BRDF f ≈ F D G / (4 cos θi cos θo), and cos θi ≈ cos θo ≈ cos θh
-    near θd = 0, so D(h) cos θh ∝ (g − g₀) cos³ θh: that is the half-vector
-    density. The pmf is that density times each bin's solid angle
-    2π (cos θh,i − cos θh,i+1).
+    ``table`` is the (90, 90, 180, 3) BRDF (:func:`filled_table`), ``valid``
+    the file's validity mask. The luminance of f averaged over the valid
+    bins with θd < 30° (weighted by their measure,
+    :func:`pbrmodels.measured.bin_solid_angles`) gives g(θh). Its minimum
+    over θh ≤ 45° is taken as the diffuse floor g₀ (beyond, Fresnel darkens
+    a diffuse term at grazing angles); the rest, g(θh) − g₀, is the glossy
+    part. For a microfacet BRDF f ≈ F D G / (4 cos θi cos θo), and
+    cos θi ≈ cos θo ≈ cos θh near θd = 0, so D(h) cos θh ∝ (g − g₀) cos³ θh:
+    that is the half-vector density. The pmf is that density times each
+    bin's solid angle 2π (cos θh,i − cos θh,i+1).
 
     The lobe probability is the lobe's estimated albedo at normal incidence
     (Σ (g − g₀) cos 2θh · 4 cos θh · Ω) against the floor's π g₀, clipped to
     :data:`LOBE_PROBABILITY_RANGE` so that both strategies always contribute.
     A table with no glossy part gets a cos θh half-vector density.
     """
-    luminance = filled_table(data).astype(np.float64) @ LUMINANCE
-    measure = measured.bin_solid_angles()
-    _, theta_d, _ = measured.bin_centres()
-    weight = measure * data.valid * (theta_d < LOBE_THETA_D_MAX)
+    e_h, e_d, _ = measured.bin_edges()
+    n_d = int(np.searchsorted(e_d, LOBE_THETA_D_MAX))  # θd bins below the limit
+    luminance = np.einsum("hdpc,c->hdp", table[:, :n_d], LUMINANCE.astype(np.float32), dtype=np.float64)
+    m_d = np.sin(e_d[1:n_d + 1]) ** 2 - np.sin(e_d[:n_d]) ** 2  # measure along θd (φd bins are equal)
+    weight = valid[:, :n_d] * m_d[None, :, None]
     total = weight.sum(axis=(1, 2))
-    g = np.where(total > 0, (weight * luminance).sum(axis=(1, 2)) / np.where(total > 0, total, 1.0), 0.0)
-    edges = measured.bin_edges()[0]
-    theta_h = 0.5 * (edges[:-1] + edges[1:])
-    floor_bins = (total > 0) & (theta_h <= FLOOR_THETA_H_MAX)
+    has = total > 0
+    g = np.where(has, (weight * luminance).sum(axis=(1, 2)) / np.where(has, total, 1.0), 0.0)
+    theta_h = 0.5 * (e_h[:-1] + e_h[1:])
+    floor_bins = has & (theta_h <= FLOOR_THETA_H_MAX)
     g0 = g[floor_bins].min() if np.any(floor_bins) else 0.0
-    lobe = np.where(total > 0, np.fmax(g - g0, 0.0), 0.0)
-    omega = 2.0 * math.pi * (np.cos(edges[:-1]) - np.cos(edges[1:]))
+    lobe = np.where(has, np.fmax(g - g0, 0.0), 0.0)
+    omega = 2.0 * math.pi * (np.cos(e_h[:-1]) - np.cos(e_h[1:]))
     pmf = lobe * np.cos(theta_h) ** 3 * omega
     if pmf.sum() <= 0:
         pmf = np.cos(theta_h) * omega
@@ -245,12 +250,14 @@ class Merl:
         self.m_valid_bins = data.n_valid
 
         # ------------------------------------------------ the table (once, in a Dr.Jit texture)
-        self.m_table = mi.Texture3f(mi.TensorXf(padded_table(data)),
+        table = filled_table(data)
+        self.m_table = mi.Texture3f(mi.TensorXf(padded_table(table)),
                                     filter_mode=INTERPOLATIONS[self.m_interpolation],
                                     wrap_mode=dr.WrapMode.Clamp)
 
         # ------------------------------------------------ sampling density
-        pmf, lobe_probability = half_vector_distribution(data)
+        pmf, lobe_probability = half_vector_distribution(table, data.valid)
+        del table, data
         alphas, weights = fit_beckmann_mixture(pmf)
         self.m_alphas = [float(a) for a in alphas]
         self.m_weights = [float(w) for w in weights]
