@@ -3,6 +3,11 @@
 test01 create / XML, test02 eval vs the JAX reference, test03 chi², test04
 sampling weights vs albedo, test05 albedo, reciprocity, test06 NaN/Inf
 fuzzing, test07 bad parameters, test08 scalar = llvm, test09 gradients.
+
+test03-test06, test08 and test09's eval gradients call the checks of
+:mod:`pbrmodels.validation` (one implementation of each check, the one
+``pbrmodels validate`` runs), at the full settings and on the parameter
+sets below.
 """
 
 from __future__ import annotations
@@ -16,7 +21,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from helpers import albedo_grid, bsdf_eval_pdf, bsdf_sample, random_directions, reference_f
+from helpers import bsdf_eval_pdf, random_directions, reference_f
+
+from pbrmodels import validation
+from pbrmodels.validation.chi2 import equatorial_domain  # noqa: F401 - test_kt_transparent imports it from here
 
 PLUGINS = ["phong", "blinnphong", "torrance_sparrow"]
 
@@ -127,44 +135,14 @@ CHI2_CASES = [
 ]
 
 
-def equatorial_domain():
-    """Mitsuba's SphericalDomain with its pole turned to +y.
-
-    Every lobe of these tests lies in the xz plane (wi has y = 0), so on
-    this domain each lobe sits on the equator, where (φ, cos θ) cells are
-    evenly shaped. On the default domain a sharp lobe at normal incidence
-    falls inside the single row of cells at the pole, where the harness's
-    trapezoid rule (ires points per cell side) overestimates the pdf of an
-    exponential falling six e-folds across one cell by ~5 % and the test
-    rejects a correct sampler.
-    """
-    from mitsuba.chi2 import SphericalDomain
-
-    class EquatorialDomain(SphericalDomain):
-        def map_forward(self, p):
-            w = SphericalDomain.map_forward(self, p)  # pole +z → turn to +y
-            return mi.Vector3f(w.x, w.z, -w.y)
-
-        def map_backward(self, w):
-            return SphericalDomain.map_backward(self, mi.Vector3f(w.x, -w.z, w.y))
-
-    return EquatorialDomain()
-
-
 @pytest.mark.parametrize("theta_deg", [0.0, 45.0, 80.0])
 @pytest.mark.parametrize("kind,params", CHI2_CASES, ids=lambda v: v if isinstance(v, str) else
                          "-".join(f"{k}{v}" for k, v in v.items()) if isinstance(v, dict) else str(v))
 def test03_chi2(llvm, kind, params, theta_deg):
-    from mitsuba.chi2 import BSDFAdapter, ChiSquareTest
-
-    t = math.radians(theta_deg)
-    wi = [math.sin(t), 0.0, math.cos(t)]
-    sample_func, pdf_func = BSDFAdapter(kind, {"type": kind, **params}, wi=wi)
-    sharp = params.get("n", 0) >= 500 or params.get("m", 1) <= 0.05
-    chi2 = ChiSquareTest(domain=equatorial_domain(), sample_func=sample_func, pdf_func=pdf_func,
-                         sample_dim=3, res=201 if sharp else 101, ires=8 if sharp else 4,
-                         sample_count=2_000_000 if sharp else 1_000_000)
-    assert chi2.run(), chi2.messages
+    sharp = params.get("n", 0) >= 500 or params.get("m", 1) <= 0.05  # Mitsuba's sharp-lobe settings
+    result = validation.check_chi2({"type": kind, **params}, theta_deg, sharp=sharp)
+    assert result.data["settings"] == validation.chi2.SETTINGS["sharp" if sharp else "default"]
+    assert result.passed, result.data["messages"]
 
 
 # ---------------------------------------------------------------- test04: sampling weights vs albedo
@@ -182,19 +160,16 @@ SAMPLING_CASES = [
 @pytest.mark.parametrize("params", SAMPLING_CASES, ids=lambda d: f"{d['type']}-{d.get('n', d.get('m'))}")
 @pytest.mark.parametrize("theta_deg", [10.0, 60.0, 85.0])
 def test04_sample_weights_match_albedo(llvm, params, theta_deg):
-    bsdf = mi.load_dict(params)
-    t = math.radians(theta_deg)
-    wi = np.array([math.sin(t), 0.0, math.cos(t)], np.float32)
-    count = 1 << 20
-    rng = np.random.default_rng(4)
-    s1 = rng.random(count).astype(np.float32)
-    s2 = rng.random((count, 2)).astype(np.float32)
-    wo, weight, pdf = bsdf_sample(bsdf, np.repeat(wi[None], count, 0), s1, s2)
-    mc = weight.mean(0)
-    mc_err = weight.std(0) / math.sqrt(count)
-    grid = albedo_grid(bsdf, wi, 1024, 2048)
-    assert np.all(np.isfinite(weight))
-    assert np.all(np.abs(mc - grid) <= 5 * mc_err + 5e-3 * grid + 1e-5), (mc, grid, mc_err)
+    curves = validation.albedo_curves(params, angles=(theta_deg,), samples=1 << 20)
+    assert curves["finite"], "a sample weight is not finite"
+    result = validation.check_albedo_consistency(params, curves=curves)
+    assert result.passed, result.message
+
+
+@pytest.mark.parametrize("params", SAMPLING_CASES, ids=lambda d: f"{d['type']}-{d.get('n', d.get('m'))}")
+def test04_sample_weight_is_eval_over_pdf(llvm, params):
+    result = validation.check_sample_weight(params)
+    assert result.passed, result.message
 
 
 # ---------------------------------------------------------------- test05: energy, NDF, reciprocity
@@ -207,11 +182,8 @@ def test05_albedo_at_most_one(llvm, kind):
         kd = rng.uniform(0, 1, 3)
         params["kd"] = kd.tolist()
         params["ks"] = ((1 - kd) * rng.uniform(0.9, 1.0)).tolist()  # kd + ks ≤ 1, near 1
-        bsdf = mi.load_dict(params)
-        for theta_deg in (0.0, 30.0, 60.0, 80.0, 89.0):
-            t = math.radians(theta_deg)
-            albedo = albedo_grid(bsdf, np.array([math.sin(t), 0, math.cos(t)], np.float32), 512, 1024)
-            assert np.all(albedo <= 1.0 + 2e-3), (params, theta_deg, albedo)
+        result = validation.check_energy(params, angles=(0.0, 30.0, 60.0, 80.0, 89.0), samples=0)
+        assert result.passed, (params, result.message)
 
 
 def test05_gaussian_ndf_is_normalized(llvm):
@@ -229,39 +201,22 @@ def test05_gaussian_ndf_is_normalized(llvm):
 
 @pytest.mark.parametrize("kind", PLUGINS)
 def test05_reciprocity(variant, kind):
-    rng = np.random.default_rng(6)
-    params = random_params(kind, rng)
-    bsdf = mi.load_dict(params)
-    count = 4000 if variant.startswith("llvm") else 1000
-    wi, wo = random_directions(rng, count, upper=True), random_directions(rng, count, upper=True)
-    f_ab = bsdf_eval_pdf(bsdf, wi, wo)[0] / wo[:, 2:3]
-    f_ba = bsdf_eval_pdf(bsdf, wo, wi)[0] / wi[:, 2:3]
-    mask = np.maximum(f_ab, f_ba) > 1e-6
-    np.testing.assert_allclose(f_ab[mask], f_ba[mask], rtol=2e-4)
+    params = random_params(kind, np.random.default_rng(6))
+    result = validation.check_reciprocity(params, count=4000 if variant.startswith("llvm") else 1000)
+    assert result.verdict == "pass", result.message
 
 
 def test05_phong_1975_is_not_reciprocal(llvm):
     """Phong's W(i) weights by the light's incidence angle only: documented as
-    non-reciprocal; this guards that the option really uses θo."""
-    bsdf = mi.load_dict({"type": "phong", "kd": 0.0, "n": 5.0, "eta": 1.5})
-    wi = np.array([[0.0, 0.0, 1.0]], np.float32)
-    wo = np.array([[0.9, 0.0, math.sqrt(1 - 0.81)]], np.float32)
-    f_ab = bsdf_eval_pdf(bsdf, wi, wo)[0] / wo[:, 2:3]
-    f_ba = bsdf_eval_pdf(bsdf, wo, wi)[0] / wi[:, 2:3]
-    assert not np.allclose(f_ab, f_ba, rtol=1e-3)
+    non-reciprocal (the plugin says so, and validate skips the check); this
+    guards that the option really uses θo."""
+    params = {"type": "phong", "kd": 0.0, "n": 5.0, "eta": 1.5}
+    assert validation.check_reciprocity(params).verdict == "skip"
+    measured = validation.check_reciprocity(params, honour_declaration=False)
+    assert measured.verdict == "fail" and measured.statistic > 1e-2, measured.message
 
 
 # ---------------------------------------------------------------- test06: NaN / Inf fuzzing
-
-def _edge_directions(rng, count):
-    d = random_directions(rng, count)
-    d[: count // 4, 2] = 0.0  # exactly grazing
-    d[count // 4: count // 2, 2] = rng.choice([1e-7, -1e-7, 1e-4], count // 4)
-    d[count // 2: count // 2 + 8] = [0, 0, 1]  # the pole
-    d[count // 2 + 8: count // 2 + 16] = [0, 0, -1]
-    norms = np.linalg.norm(d, axis=1, keepdims=True)
-    return (d / np.where(norms > 0, norms, 1)).astype(np.float32)
-
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(kind=st.sampled_from(PLUGINS),
@@ -269,24 +224,14 @@ def _edge_directions(rng, count):
        kd=st.floats(min_value=0.0, max_value=1.0),
        seed=st.integers(0, 2**31 - 1))
 def test06_no_nan_or_inf(llvm, kind, shape, kd, seed):
-    rng = np.random.default_rng(seed)
     params = {"type": kind, "kd": kd, "ks": 1.0 - kd}
     if kind == "torrance_sparrow":
         params["m"] = float(10 ** (-3 + 3.2 * shape))  # 1e-3 … ~1.6
     else:
         params["n"] = float(10 ** (4 * shape))  # 1 … 1e4
-    bsdf = mi.load_dict(params)
-    count = 1024
-    wi, wo = _edge_directions(rng, count), _edge_directions(rng, count)
-    value, pdf = bsdf_eval_pdf(bsdf, wi, wo)
-    assert np.all(np.isfinite(value)) and np.all(np.isfinite(pdf))
-    assert np.all(value >= 0) and np.all(pdf >= 0)
-    s1 = rng.random(count).astype(np.float32)
-    s2 = rng.random((count, 2)).astype(np.float32)
-    s2[:8] = [[0, 0], [1, 1], [0, 1], [1, 0], [1e-8, 0.5], [0.999999, 0.5], [0.5, 0], [0.5, 1]]
-    wo_s, weight, pdf_s = bsdf_sample(bsdf, wi, s1, s2)
-    assert np.all(np.isfinite(wo_s)) and np.all(np.isfinite(weight)) and np.all(np.isfinite(pdf_s))
-    assert np.all(weight >= 0)
+    # strict: no NaN anywhere, not even in the direction of a rejected sample
+    result = validation.check_finite(params, count=1024, seed=seed, fuzz=0, strict=True)
+    assert result.passed, result.message
 
 
 # ---------------------------------------------------------------- test07: bad parameters
@@ -334,15 +279,11 @@ def test07_energy_gain_warns(scalar, caplog):
 def test08_scalar_and_llvm_agree(kind):
     from conftest import use_variant
 
-    rng = np.random.default_rng(8)
-    params = random_params(kind, rng)
-    wi, wo = random_directions(rng, 500), random_directions(rng, 500)
-    results = {}
-    for v in ("scalar_rgb", "llvm_ad_rgb"):
-        use_variant(v)
-        results[v] = bsdf_eval_pdf(mi.load_dict(params), wi, wo)
-    np.testing.assert_allclose(results["scalar_rgb"][0], results["llvm_ad_rgb"][0], rtol=1e-5, atol=1e-7)
-    np.testing.assert_allclose(results["scalar_rgb"][1], results["llvm_ad_rgb"][1], rtol=1e-5, atol=1e-7)
+    use_variant("llvm_ad_rgb")
+    params = random_params(kind, np.random.default_rng(8))
+    result = validation.check_variants(params, activate=use_variant, count=500)
+    assert result.passed, result.message
+    assert result.data["sample_rows_differing"] == 0.0
 
 
 # ---------------------------------------------------------------- test09: differentiable parameters
@@ -350,35 +291,11 @@ def test08_scalar_and_llvm_agree(kind):
 @pytest.mark.parametrize("kind,key,value", [("phong", "n", 40.0), ("blinnphong", "n", 80.0),
                                             ("torrance_sparrow", "m", 0.15)])
 def test09_gradient_matches_finite_differences(llvm, kind, key, value):
-    rng = np.random.default_rng(9)
-    bsdf = mi.load_dict({"type": kind, "kd": 0.2, "ks": 0.7, key: value})
-    params = mi.traverse(bsdf)
-    wi = random_directions(rng, 4096, upper=True)
-    # directions near the lobe, where the shape parameter matters
-    wo = np.stack([-wi[:, 0], -wi[:, 1], wi[:, 2]], 1) + rng.normal(scale=0.1, size=wi.shape)
-    wo = (wo / np.linalg.norm(wo, axis=1, keepdims=True)).astype(np.float32)
-    wo[:, 2] = np.abs(wo[:, 2])
-
-    def loss(x, grad=False):
-        p = mi.Float(x)
-        if grad:
-            dr.enable_grad(p)
-        params[key] = p
-        params.update()
-        si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
-        si.wi = mi.Vector3f(wi[:, 0], wi[:, 1], wi[:, 2])
-        v = bsdf.eval(mi.BSDFContext(), si, mi.Vector3f(wo[:, 0], wo[:, 1], wo[:, 2]))
-        return dr.sum(v[0] + v[1] + v[2]) / len(wi), p
-
-    total, p = loss(value, grad=True)
-    dr.backward(total)
-    grad = float(dr.grad(p)[0])
-    h = value * 1e-3
-    fd = (float(loss(value + h)[0][0]) - float(loss(value - h)[0][0])) / (2 * h)
-    assert grad != 0.0
-    assert abs(grad - fd) <= 2e-2 * abs(fd), (grad, fd)
-    # the update really changed the derived constants: value at value+h differs
-    assert float(loss(value + 10 * h)[0][0]) != pytest.approx(float(loss(value)[0][0]), rel=1e-6)
+    result = validation.check_gradients({"type": kind, "kd": 0.2, "ks": 0.7, key: value})
+    assert result.passed, result.message
+    shape = result.data["parameters"][key]  # the shape parameter, and kd, ks
+    assert {key, "kd.value", "ks.value"} <= set(result.data["parameters"])
+    assert shape["ad"] != 0.0 and shape["fd"] != 0.0  # params.update() really changed the derived constants
 
 
 @pytest.mark.parametrize("bsdf,key", [

@@ -16,6 +16,7 @@ same test Mitsuba's hair BSDF test runs).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -66,20 +67,30 @@ def albedo_quadrature(bsdf, wi: np.ndarray, grid: tuple[int, int] = GRID, ctx=No
     is integrated on the same kind of grid about the normal instead.
     """
     ctx = ctx or evaluate.validation_context(bsdf)
-    n_theta, n_phi = grid
-    s = (np.arange(n_theta) + 0.5) / n_theta  # θ′ = π s²: cells shrink towards the pole, where a lobe peaks
+    local, weight = _polar_grid(*grid)
+    frame = np.eye(3) if evaluate.has_transmission(bsdf) else mirror_frame(wi)
+    # local @ frame, spelled out (a BLAS call oversubscribes a busy machine's cores)
+    wo = local[:, 0:1] * frame[0] + local[:, 1:2] * frame[1] + local[:, 2:3] * frame[2]
+    if not evaluate.has_transmission(bsdf):
+        keep = wo[:, 2] > 0
+        wo, weight = wo[keep], weight[keep]
+    value, _ = evaluate.eval_pdf(bsdf, np.broadcast_to(wi.astype(np.float32), wo.shape), wo, ctx)
+    return (value * weight[:, None]).sum(0)
+
+
+@functools.lru_cache(maxsize=4)
+def _polar_grid(n_theta: int, n_phi: int) -> tuple[np.ndarray, np.ndarray]:
+    """Directions (N, 3) float32 about +z with θ = π s², s and φ uniform, and their solid angles (N,)."""
+    s = (np.arange(n_theta) + 0.5) / n_theta  # cells shrink towards the pole, where a lobe peaks
     theta = math.pi * s * s
     phi = (np.arange(n_phi) + 0.5) / n_phi * 2 * math.pi
     t, p = np.meshgrid(theta, phi, indexing="ij")
     local = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
-    frame = np.eye(3) if evaluate.has_transmission(bsdf) else mirror_frame(wi)
-    wo = local @ frame
-    keep = wo[:, 2] > 0 if not evaluate.has_transmission(bsdf) else np.ones(len(wo), bool)
-    d_theta = 2 * math.pi * s / n_theta  # dθ′ = 2π s ds
-    weight = (np.repeat(np.sin(theta) * d_theta, n_phi) * (2 * math.pi / n_phi))[keep]
-    wo = wo[keep].astype(np.float32)
-    value, _ = evaluate.eval_pdf(bsdf, np.broadcast_to(wi.astype(np.float32), wo.shape), wo, ctx)
-    return (value * weight[:, None]).sum(0)
+    d_theta = 2 * math.pi * s / n_theta  # dθ = 2π s ds
+    weight = np.repeat(np.sin(theta) * d_theta, n_phi) * (2 * math.pi / n_phi)
+    local.setflags(write=False)
+    weight.setflags(write=False)
+    return local.astype(np.float32), weight
 
 
 def albedo_monte_carlo(bsdf, wi: np.ndarray, samples: int = SAMPLES, seed: int = 0, ctx=None):
@@ -119,7 +130,8 @@ def albedo_curves(bsdf_dict: dict, *, angles=None, quick: bool = False, grid=Non
     grid : (int, int), optional
         (θ, φ) cells of the quadrature; overrides ``quick``.
     samples : int, optional
-        Monte-Carlo samples per angle; overrides ``quick``.
+        Monte-Carlo samples per angle; overrides ``quick``; 0 computes the
+        quadrature only (``mc`` and ``mc_error`` are then NaN).
     seed : int
         Seed of the Monte-Carlo variates.
 
@@ -131,14 +143,17 @@ def albedo_curves(bsdf_dict: dict, *, angles=None, quick: bool = False, grid=Non
     """
     angles = tuple(angles if angles is not None else QUICK_ANGLES if quick else ANGLES)
     grid = tuple(grid or (QUICK_GRID if quick else GRID))
-    samples = int(samples or (QUICK_SAMPLES if quick else SAMPLES))
+    samples = int(samples if samples is not None else QUICK_SAMPLES if quick else SAMPLES)
     bsdf = evaluate.load_bsdf(bsdf_dict)
     ctx = evaluate.validation_context(bsdf)
     quadrature, mc, err, finite = [], [], [], True
     for i, theta in enumerate(angles):
         wi = evaluate.incident(theta)
         quadrature.append(albedo_quadrature(bsdf, wi, grid, ctx))
-        m, e, ok = albedo_monte_carlo(bsdf, wi, samples, seed + i, ctx)
+        if samples == 0:  # quadrature only (the energy check needs no sampling)
+            m, e, ok = np.full_like(quadrature[-1], np.nan), np.full_like(quadrature[-1], np.nan), True
+        else:
+            m, e, ok = albedo_monte_carlo(bsdf, wi, samples, seed + i, ctx)
         mc.append(m)
         err.append(e)
         finite &= ok

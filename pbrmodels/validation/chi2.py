@@ -52,7 +52,8 @@ SHARP_PDF = 20.0
 CLAIM = f"sample() draws directions with the density pdf() reports: χ² p-value >= {SIGNIFICANCE:g}"
 
 
-def _equatorial_domain():
+def equatorial_domain():
+    """Mitsuba's ``SphericalDomain`` with its pole turned from +z to +y (see the module docstring)."""
     from mitsuba.chi2 import SphericalDomain
 
     class EquatorialDomain(SphericalDomain):
@@ -124,7 +125,7 @@ def chi2_test(bsdf_dict: dict, theta_deg: float, *, quick: bool = False, sharp: 
         wo, weight = adapter_sample(sample)
         return dr.select(weight > 0, wo, mi.Vector3f(0, 0, 1)), weight
 
-    test = ChiSquareTest(domain=_equatorial_domain(), sample_func=sample_func, pdf_func=pdf_func,
+    test = ChiSquareTest(domain=equatorial_domain(), sample_func=sample_func, pdf_func=pdf_func,
                          sample_dim=3, seed=seed, **settings)
     passed = bool(test.run(SIGNIFICANCE, quiet=True))
     return test, passed, settings

@@ -29,16 +29,19 @@ def declares_nonreciprocal(bsdf) -> bool:
     return getattr(bsdf, "reciprocal", True) is False
 
 
-def check_reciprocity(bsdf_dict: dict, *, count: int = 20000, seed: int = 2, quick: bool = False) -> CheckResult:
+def check_reciprocity(bsdf_dict: dict, *, count: int = 20000, seed: int = 2, quick: bool = False,
+                      honour_declaration: bool = True) -> CheckResult:
     """f(a, b) against f(b, a) at ``count`` random pairs on the upper hemisphere.
 
     f is ``eval / cos θo``. The statistic is the largest relative difference
     over the pairs and channels where either value exceeds :data:`FLOOR`.
     Transmission is not tested: its reciprocity carries a factor η² that
-    depends on the convention of the BSDF.
+    depends on the convention of the BSDF. A BSDF that declares itself
+    non-reciprocal (:func:`declares_nonreciprocal`) is skipped unless
+    ``honour_declaration`` is False (then it is measured like any other).
     """
     bsdf = evaluate.load_bsdf(bsdf_dict)
-    if declares_nonreciprocal(bsdf):
+    if honour_declaration and declares_nonreciprocal(bsdf):
         return skipped("reciprocity", CLAIM, "the BSDF declares itself non-reciprocal (reciprocal = False)")
     if not evaluate.validated_flags(bsdf) & int(mi.BSDFFlags.Reflection):
         return skipped("reciprocity", CLAIM, "the BSDF has no smooth reflection component")

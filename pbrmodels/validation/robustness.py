@@ -42,8 +42,12 @@ def edge_directions(rng: np.random.Generator, count: int) -> np.ndarray:
 EDGE_VARIATES = [[0, 0], [1, 1], [0, 1], [1, 0], [1e-8, 0.5], [0.999999, 0.5], [0.5, 0], [0.5, 1]]
 
 
-def non_finite_problems(bsdf, rng: np.random.Generator, count: int) -> list[str]:
-    """What is wrong (empty when nothing) with ``bsdf`` at edge directions and edge variates."""
+def non_finite_problems(bsdf, rng: np.random.Generator, count: int, strict: bool = False) -> list[str]:
+    """What is wrong (empty when nothing) with ``bsdf`` at edge directions and edge variates.
+
+    ``strict`` also requires the direction and pdf of rejected samples (zero
+    weight) to be finite, which Mitsuba's integrators never read.
+    """
     ctx = evaluate.validation_context(bsdf)
     wi, wo = edge_directions(rng, count), edge_directions(rng, count)
     problems = []
@@ -69,7 +73,7 @@ def non_finite_problems(bsdf, rng: np.random.Generator, count: int) -> list[str]
     wo_s, weight, pdf_s = evaluate.sample(bsdf, wi, s1, s2, ctx)
     report("sample() weight", weight, "finite")
     # a rejected sample (weight 0) is never followed: its wo and pdf may be anything, as in Mitsuba
-    used = np.any(weight != 0, axis=1)
+    used = np.any(weight != 0, axis=1) | strict
     report("sample() wo", np.where(used[:, None], wo_s, 0.0), "finite")
     report("sample() pdf", np.where(used, pdf_s, 0.0), "finite")
     report("sample() weight", np.nan_to_num(weight, nan=0.0), "non-negative")
@@ -98,7 +102,7 @@ def fuzzed_parameters(bsdf_dict: dict, rng: np.random.Generator, per_parameter: 
 
 
 def check_finite(bsdf_dict: dict, *, count: int = 2048, seed: int = 3, fuzz: int | None = None,
-                 quick: bool = False) -> CheckResult:
+                 quick: bool = False, strict: bool = False) -> CheckResult:
     """No NaN, Inf or negative values at edge directions, for the given and for fuzzed parameters.
 
     Parameters
@@ -111,6 +115,9 @@ def check_finite(bsdf_dict: dict, *, count: int = 2048, seed: int = 3, fuzz: int
         Random scale factors per numeric parameter besides the fixed extremes
         (default 2, quick 1); 0 disables the parameter fuzzing.
     quick : bool
+    strict : bool
+        Also require rejected samples' direction and pdf to be finite (see
+        :func:`non_finite_problems`).
 
     Notes
     -----
@@ -121,7 +128,7 @@ def check_finite(bsdf_dict: dict, *, count: int = 2048, seed: int = 3, fuzz: int
     if not evaluate.is_jit():
         count = min(count, 256)
     bsdf = evaluate.load_bsdf(bsdf_dict)
-    failures = [("given parameters", p) for p in non_finite_problems(bsdf, rng, count)[:1]]
+    failures = [("given parameters", p) for p in non_finite_problems(bsdf, rng, count, strict)[:1]]
     tried, refused = 1, 0
     fuzz = (1 if quick else 2) if fuzz is None else fuzz
     if fuzz > 0:
@@ -132,7 +139,7 @@ def check_finite(bsdf_dict: dict, *, count: int = 2048, seed: int = 3, fuzz: int
                 refused += 1
                 continue
             tried += 1
-            problems = non_finite_problems(bsdf, rng, count // 2)
+            problems = non_finite_problems(bsdf, rng, count // 2, strict)
             if problems:
                 failures.append((f"{key} = {value}", problems[0]))
     message = (f"{tried} parameter sets finite ({refused} fuzzed sets refused at load)" if not failures else
