@@ -11,7 +11,7 @@ renders of the reference with seeds s and s + 1000. Printed: mean and
 
     .venv/bin/python benchmarks/fit_images.py [--seeds 0 1] [--spp 64]
 
-About 3 minutes on 2 busy cores (the fits take seconds; the renders the rest).
+About 5 minutes on 2 cores at load 12, about 1 minute of CPU (the fits take seconds; the renders the rest).
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ each to compile, then ``--repeat`` rounds alternating the candidates):
 
     .venv/bin/python benchmarks/lights.py [--size 320 240] [--spp 64] [--repeat 7]
 
-About 1 minute on 2 busy cores.
+About 1–2 minutes on 2 cores at load 9–13.
 """
 
 from __future__ import annotations

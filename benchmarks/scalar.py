@@ -17,7 +17,7 @@ alternate the four renders (switching variants between them). Printed:
 
     .venv/bin/python benchmarks/scalar.py [--scalar-size 96 72] [--scalar-spp 4] [--size 512 384] [--spp 16] [--repeat 5]
 
-About 1 minute on 2 busy cores.
+20 s to 1 minute on 2 cores at load 8–13.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ each to compile, then ``--repeat`` rounds alternating the candidates):
 
     .venv/bin/python benchmarks/transparency.py [--spp 16] [--marble-spp 16] [--ref-spp 256] [--repeat 5]
 
-About 2 minutes on 2 busy cores.
+2.5–3.7 minutes on 2 cores at load 8–16.
 """
 
 from __future__ import annotations
