@@ -9,6 +9,8 @@ Here each term meets something derived another way:
   mirror pair at normal incidence, the masking onset angle 90° − α (where
   the view ray first dips below the opposite facet), and the right-angle
   groove at 60°, whose visible fraction √3 − 1 is worked out by hand;
+* the Blinn-Phong c(n) and Phong (n + 2)/(2π) normalizations: the plugins'
+  own eval integrated over the hemisphere at normal incidence gives ks;
 * the Gaussian NDF's Z(m): the closed form through the complex error
   function (Dawson's integral for small m);
 * Fresnel: textbook values (normal incidence, Brewster's angle, total
@@ -158,6 +160,25 @@ class TestVGroove:
         assert np.mean(counted < 0.99) > 0.3  # the sample does exercise masking and shadowing
         np.testing.assert_allclose(g_ref, counted, atol=1.5e-3)
         np.testing.assert_allclose(g_plugin, counted, atol=1.5e-3)
+
+
+# ---------------------------------------------------------------- lobe normalizations, integrated
+
+
+class TestLobeNormalizations:
+    """The plugins' own eval, integrated over the hemisphere (not the reference formula):
+    at normal incidence the specular lobe's albedo is ks, which is what c(n) (Giesen 2009)
+    and (n + 2)/(2π) (Lewis 1994) are defined to give."""
+
+    @pytest.mark.parametrize("kind, exponents", [("blinnphong", (1.0, 10.0, 100.0, 1000.0)),
+                                                 ("phong", (1.0, 30.0, 300.0))])
+    def test_specular_albedo_at_normal_incidence_is_ks(self, llvm, kind, exponents):
+        from helpers import albedo_grid
+
+        for n in exponents:
+            bsdf = mi.load_dict({"type": kind, "kd": 0.0, "ks": 0.7, "n": n})
+            albedo = albedo_grid(bsdf, np.array([0.0, 0.0, 1.0]), 2048, 256)
+            np.testing.assert_allclose(albedo, 0.7, rtol=2e-3, err_msg=f"{kind} n={n}")
 
 
 # ---------------------------------------------------------------- Z(m) in closed form
