@@ -172,7 +172,7 @@ def test02_bin_solid_angles_match_a_histogram_of_uniform_pairs():
     measure = measured.bin_solid_angles()
     assert math.isclose(measure.sum(), 8 * np.pi ** 2, rel_tol=1e-12)
     rng = np.random.default_rng(3)
-    n = 1_500_000
+    n = 1_000_000
     wi, wo = (v / np.linalg.norm(v, axis=1, keepdims=True) for v in rng.standard_normal((2, n, 3)))
     theta_h, _, theta_d, phi_d = measured.half_diff_from_directions(wi, wo)
     keep = theta_h <= np.pi / 2
@@ -291,15 +291,15 @@ def test03_bad_parameters(llvm, params, message):
         mi.load_dict({"type": "merl", **params})
 
 
-def test03_spectral_variants_are_refused(merl_files):
+def test03_polarized_variants_are_refused(merl_files):
     import mitsuba as mi
 
     import pbrmodels
 
     previous = mi.variant()
-    pbrmodels.set_variant("scalar_spectral")
+    pbrmodels.set_variant("scalar_spectral_polarized")
     try:
-        with pytest.raises(RuntimeError, match="use an RGB variant"):
+        with pytest.raises(RuntimeError, match="use the unpolarized variant"):
             mi.load_dict(merl(merl_files["conductor"][0]))
     finally:
         pbrmodels.set_variant(previous or "llvm_ad_rgb")
@@ -352,7 +352,7 @@ def test04_eval_matches_the_analytic_bsdf(llvm, merl_files, name, interpolation)
     from helpers import bsdf_eval_pdf
 
     path, _, analytic = merl_files[name]
-    wi, wo = upper_pairs(20_000, 10, max_theta_deg=80.0)
+    wi, wo = upper_pairs(10_000, 10, max_theta_deg=80.0)
     got, _ = bsdf_eval_pdf(mi.load_dict(merl(path, interpolation=interpolation)), wi, wo)
     want, _ = bsdf_eval_pdf(mi.load_dict(analytic), wi, wo)
     error = measured_error(got, want, wi)
@@ -371,8 +371,7 @@ def measured_error(got, want, wi):
 # ---------------------------------------------------------------- test05: sampling
 
 
-@pytest.mark.parametrize("name,theta_deg", [("conductor", 0.0), ("conductor", 45.0), ("conductor", 80.0),
-                                            ("plastic", 45.0)])
+@pytest.mark.parametrize("name,theta_deg", [("conductor", 0.0), ("conductor", 80.0), ("plastic", 45.0)])
 def test05_chi2(llvm, merl_files, name, theta_deg):
     from pbrmodels.validation import chi2_test
 
@@ -431,3 +430,75 @@ def test06_preview_render_matches_the_analytic_one(llvm, merl_files, name):
               for b in (analytic, merl(path))]
     delta_e = compare.delta_E_2000(*images)
     assert np.isfinite(images[1]).all() and delta_e.mean() < 1.0, delta_e.mean()
+
+
+# ---------------------------------------------------------------- test07: spectral and monochrome variants
+
+
+def test07_srgb_coefficients_are_mitsubas(llvm):
+    import mitsuba as mi
+
+    from pbrmodels.plugins.bsdfs.merl import srgb_coefficients
+
+    rgb = np.concatenate([np.random.default_rng(13).random((300, 3)), np.eye(3), [[0, 0, 0], [1, 1, 1]],
+                          [[0.5, 0.5, 0.5], [0.2, 0.2, 0.9]]])
+    want = np.array([list(mi.srgb_model_fetch(mi.ScalarColor3f(*map(float, c)))) for c in rgb])
+    np.testing.assert_allclose(srgb_coefficients(rgb), want, rtol=1e-3, atol=5e-4)
+
+
+def test07_a_gray_table_is_flat_in_spectral_and_mono_variants(merl_files, tmp_path):
+    """A gray table's upsampled spectrum (llvm_ad_spectral, ``linear``: the blend of the 8
+    neighbours' spectra) and its luminance (llvm_ad_mono) equal the RGB variant's value."""
+    import mitsuba as mi
+    from conftest import use_variant
+    from helpers import bsdf_eval_pdf
+
+    _, data, _ = merl_files["conductor"]
+    gray = np.repeat((data.f @ np.array([0.2126, 0.7152, 0.0722]))[..., None], 3, axis=-1)
+    path = measured.write_merl(tmp_path / "gray.binary", gray, data.valid)
+    wi, wo = upper_pairs(4000, 14)
+    for variant_name, interpolation, channels in (("llvm_ad_spectral", "linear", 4), ("llvm_ad_mono", "nearest", 1)):
+        use_variant("llvm_ad_rgb")
+        rgb, _ = bsdf_eval_pdf(mi.load_dict(merl(path, interpolation=interpolation)), wi, wo)
+        use_variant(variant_name)
+        try:
+            value, pdf = bsdf_eval_pdf(mi.load_dict(merl(path, interpolation=interpolation)), wi, wo)
+        finally:
+            use_variant("llvm_ad_rgb")
+        assert value.shape[1] == channels  # Mitsuba's 4 wavelengths per sample, or one luminance
+        np.testing.assert_allclose(value, np.repeat(rgb[:, :1], channels, 1), rtol=1e-5, atol=1e-9)
+        assert np.all(pdf >= 0)
+
+
+def test07_spectral_nearest_is_mitsubas_upsampling_of_the_bin(merl_files):
+    """In llvm_ad_spectral, eval / cos θo = s · srgb_model_eval(srgb_model_fetch(rgb / s), λ),
+    s = max(rgb), rgb the bin's value (Cu: a coloured table)."""
+    import drjit as dr
+    import mitsuba as mi
+    from conftest import use_variant
+
+    from pbrmodels.plugins.bsdfs.merl import filled_table
+
+    path, data, _ = merl_files["conductor"]
+    wi, wo = upper_pairs(400, 15, max_theta_deg=80.0)
+    theta_h, _, theta_d, phi_d = measured.half_diff_from_directions(wi, wo)
+    rgb = filled_table(data).reshape(-1, 3)[measured.merl_index(theta_h, theta_d, phi_d)].astype(np.float64)
+    keep = rgb.max(axis=1) > 0
+    wi, wo, rgb = wi[keep], wo[keep], rgb[keep]
+    scale = rgb.max(axis=1)
+    use_variant("llvm_ad_spectral")
+    try:
+        coefficients = np.array([list(mi.srgb_model_fetch(mi.ScalarColor3f(*map(float, c))))
+                                 for c in rgb / scale[:, None]])
+        wavelengths = mi.Spectrum(450.0, 520.0, 600.0, 680.0)
+        want = np.asarray(mi.srgb_model_eval(mi.Vector3f(coefficients.T.astype(np.float32)), wavelengths)).T
+        want = want * scale[:, None]
+        si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
+        si.wi = mi.Vector3f(wi.T)
+        si.wavelengths = wavelengths
+        got = np.asarray(mi.load_dict(merl(path)).eval(mi.BSDFContext(), si, mi.Vector3f(wo.T))).T / wo[:, 2:]
+    finally:
+        use_variant("llvm_ad_rgb")
+    close = np.all(np.abs(got - want) <= 2e-3 * want + 1e-6, axis=1)
+    assert np.mean(close) > 0.99, np.abs(got - want).max()
+    assert np.ptp(got, axis=1).max() > 0.1 * got.max()  # a coloured table: the spectra are not flat

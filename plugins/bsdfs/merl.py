@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import math
+from pathlib import Path
 
 import drjit as dr
 import mitsuba as mi
@@ -66,6 +68,74 @@ def padded_table(table: np.ndarray) -> np.ndarray:
     179 before bin 0, bin 0 after bin 179), so that a clamp-mode texture
     lookup wraps φd with period π."""
     return np.ascontiguousarray(np.concatenate([table[:, :, -1:], table, table[:, :, :1]], axis=2))
+
+
+@functools.lru_cache(maxsize=1)
+def _rgb2spec_model() -> tuple[np.ndarray, np.ndarray]:
+    """Mitsuba's RGB → spectrum coefficient table ``data/srgb.coeff`` (Jakob & Hanika 2019):
+    the z scale (res,) and coefficients (3, res, res, res, 3)."""
+    raw = Path(str(mi.file_resolver().resolve("data/srgb.coeff"))).read_bytes()
+    if raw[:4] != b"SPEC":
+        raise ValueError("merl: Mitsuba's data/srgb.coeff is not an RGB2Spec table")
+    res = int(np.frombuffer(raw, "<u4", 1, 4)[0])
+    scale = np.frombuffer(raw, "<f4", res, 8).astype(np.float64)  # the z grid
+    data = np.frombuffer(raw, "<f4", 3 * res ** 3 * 3, 8 + 4 * res).reshape(3, res, res, res, 3)
+    return scale, data
+
+
+def srgb_coefficients(rgb: np.ndarray) -> np.ndarray:
+    """``mi.srgb_model_fetch`` for an (N, 3) array of colours in [0, 1] at once: the
+    coefficients of the smooth spectrum Mitsuba upsamples each RGB reflectance to
+    (trilinear lookup in the RGB2Spec table along the largest component; black and
+    white as Mitsuba special-cases them)."""
+    scale, data = _rgb2spec_model()
+    res = len(scale)
+    rgb = np.clip(np.asarray(rgb, np.float64), 0.0, 1.0)
+    n = np.arange(len(rgb))
+    i = 2 - np.argmax(rgb[:, ::-1], axis=1)  # the largest component, the last one on ties
+    z = rgb[n, i]
+    to_grid = (res - 1) / np.where(z > 0, z, 1.0)
+    x, y = rgb[n, (i + 1) % 3] * to_grid, rgb[n, (i + 2) % 3] * to_grid
+    xi, yi = np.minimum(x.astype(np.int64), res - 2), np.minimum(y.astype(np.int64), res - 2)
+    zi = np.clip(np.searchsorted(scale, z, side="right") - 1, 0, res - 2)
+    wx, wy = x - xi, y - yi
+    wz = (z - scale[zi]) / (scale[zi + 1] - scale[zi])
+    flat = data.reshape(-1, 3)
+    base = ((i * res + zi) * res + yi) * res + xi
+    wx, wy, wz = (w.astype(np.float32) for w in (wx, wy, wz))  # float32 like Mitsuba's, and twice as fast
+    out = np.zeros((len(rgb), 3), np.float32)
+    for dz, fz in ((0, 1.0 - wz), (res * res, wz)):
+        for dy, fy in ((0, 1.0 - wy), (res, wy)):
+            for dx, fx in ((0, 1.0 - wx), (1, wx)):
+                out += (fz * fy * fx)[:, None] * np.take(flat, base + (dz + dy + dx), axis=0)
+    out[np.all(rgb == 0.0, axis=1)] = (0.0, 0.0, -8192.0)
+    out[np.all(rgb == 1.0, axis=1)] = (0.0, 0.0, 8192.0)
+    return out
+
+
+def variant_channels(table: np.ndarray) -> np.ndarray:
+    """The texture's channels for the active variant's spectra, from an (..., 3) RGB table.
+
+    * RGB variants: the RGB values.
+    * Monochrome variants: their luminance (Rec. 709 weights), one channel.
+    * Spectral variants: four channels, the upsampling coefficients of
+      rgb / s (Mitsuba's ``srgb_model_fetch`` of that RGB reflectance) and
+      the scale s = max(rgb). Upsampling the full-brightness colour keeps
+      the model exact for grays and accurate for dark bins: Mitsuba's
+      coefficient table interpolates between brightness levels, and
+      upsampling a dark gray directly is off by 3 % at 0.01 and 24 % at
+      10⁻⁴ (measured on a MERL table); a BRDF value above 1 (a specular
+      peak) is no reflectance to upsample anyway.
+    """
+    if mi.is_spectral:
+        flat = table.reshape(-1, 3).astype(np.float64)
+        s = flat.max(axis=1)
+        normalized = flat / np.where(s > 0, s, 1.0)[:, None]
+        channels = np.concatenate([srgb_coefficients(normalized), s[:, None]], axis=1)
+        return channels.astype(np.float32).reshape(*table.shape[:-1], 4)
+    if mi.is_monochromatic:
+        return np.einsum("...c,c->...", table, LUMINANCE.astype(np.float32))[..., None].astype(np.float32)
+    return table
 
 
 def half_vector_distribution(table: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, float]:
@@ -146,6 +216,11 @@ def fit_beckmann_mixture(pmf: np.ndarray, alphas=BECKMANN_ALPHAS, iterations: in
 # ---------------------------------------------------------------- small Dr.Jit functions
 
 
+def upsampled(channels, wavelengths):
+    """The spectrum of one texel of a spectral variant's table: s · srgb_model_eval(c, λ)."""
+    return channels[3] * mi.srgb_model_eval(mi.Vector3f(channels[0], channels[1], channels[2]), wavelengths)
+
+
 def beckmann_half_vector_pdf(h, alpha: float):
     """Beckmann's half-vector density D(h) cos θh = exp(−tan²θh/α²) / (π α² cos³θh), per steradian."""
     cos2 = dr.square(h.z)
@@ -172,8 +247,10 @@ class Merl:
     Rusinkiewicz's half/difference angles in 90 × 90 × 180 bins, in linear
     RGB; :mod:`pbrmodels.measured` reads the file and owns the indexing.
     ``eval`` returns f · cos θo, front side only. The table is stored once, as a
-    Dr.Jit texture of 90 × 90 × 182 × 3 float32 values (17.7 MB; the φd axis
-    carries one wrapped bin on each side so that lookups are periodic in π).
+    Dr.Jit texture of 90 × 90 × 182 × 3 float32 values in RGB variants
+    (17.7 MB; 4 channels in spectral variants, 1 in monochrome ones; the φd
+    axis carries one wrapped bin on each side so that lookups are periodic
+    in π).
 
     .. list-table::
        :header-rows: 1
@@ -211,10 +288,16 @@ class Merl:
     MERL leaves the bins whose centre is beyond the horizon unmeasured,
     and directions above the horizon still fall in the outermost of them.
 
-    Variants: scalar and JIT RGB variants (``scalar_rgb``, ``llvm_ad_rgb``,
-    ``cuda_ad_rgb``). Spectral and monochrome variants are refused with an
-    error at load time; use an RGB variant, or reduce the spectral rendering
-    to RGB first.
+    Variants: scalar and JIT, RGB, spectral and monochrome. RGB variants
+    look the RGB values up. In spectral variants each bin's RGB is upsampled
+    the way Mitsuba upsamples an RGB reflectance (the RGB2Spec model of
+    Jakob & Hanika 2019, ``srgb_model_fetch`` / ``srgb_model_eval``); bins
+    are upsampled at full brightness, as rgb / max(rgb), and scaled back by
+    max(rgb) (:func:`variant_channels`: accurate for dark bins, where
+    upsampling the dark colour itself is not); ``linear`` blends the 8
+    neighbours' spectra.
+    Monochrome variants use the luminance. Polarized variants are refused
+    at load time.
 
     .. code-block:: python
 
@@ -228,15 +311,17 @@ class Merl:
     References: W. Matusik, H. Pfister, M. Brand, L. McMillan, "A
     Data-Driven Reflectance Model", SIGGRAPH 2003. S. Rusinkiewicz, "A New
     Change of Variables for Efficient BRDF Representation", EGWR 1998.
+    W. Jakob, J. Hanika, "A Low-Dimensional Function Space for Efficient
+    Spectral Upsampling", Computer Graphics Forum 38(2), 2019.
     """
 
     name = "merl"
 
     def __init__(self, props):
         mi.BSDF.__init__(self, props)
-        if not mi.variant().endswith("_rgb"):
-            raise ValueError(f"merl: variant {mi.variant()!r} is not supported; the table is RGB, "
-                             "use an RGB variant (scalar_rgb, llvm_ad_rgb, cuda_ad_rgb)")
+        if mi.is_polarized:
+            raise ValueError(f"merl: variant {mi.variant()!r} is not supported: the table is unpolarized; "
+                             "use the unpolarized variant (e.g. llvm_ad_spectral or llvm_ad_rgb)")
         if "filename" not in props:
             raise ValueError("merl: parameter 'filename' (a MERL .binary file) is required")
         self.m_filename = str(props["filename"])
@@ -251,7 +336,7 @@ class Merl:
 
         # ------------------------------------------------ the table (once, in a Dr.Jit texture)
         table = filled_table(data)
-        self.m_table = mi.Texture3f(mi.TensorXf(padded_table(table)),
+        self.m_table = mi.Texture3f(mi.TensorXf(padded_table(variant_channels(table))),
                                     filter_mode=INTERPOLATIONS[self.m_interpolation],
                                     wrap_mode=dr.WrapMode.Clamp)
 
@@ -270,12 +355,25 @@ class Merl:
 
     # ------------------------------------------------------------ the table
 
-    def lookup(self, wi, wo, active=True):
-        """f (Color3f) at the direction pair (wi, wo), not multiplied by cos θo."""
-        theta_h, _, theta_d, phi_d = measured.half_diff_angles(wi, wo, measured.drjit_ops())
+    def lookup(self, si, wo, active=True):
+        """f (a Spectrum of the variant) at the direction pair (si.wi, wo), not multiplied by cos θo."""
+        theta_h, _, theta_d, phi_d = measured.half_diff_angles(si.wi, wo, measured.drjit_ops())
         c_h, c_d, c_p = measured.reader_coordinates(theta_h, theta_d, phi_d, measured.drjit_ops())
         position = mi.Point3f((c_p + 1.0) * (1.0 / (_N_P + 2)), c_d * (1.0 / _N_D), c_h * (1.0 / _N_H))
-        return mi.Color3f(self.m_table.eval(position, active))
+        if not mi.is_spectral:
+            return mi.Spectrum(self.m_table.eval(position, active))
+        if self.m_interpolation == "nearest":
+            return upsampled(self.m_table.eval(position, active), si.wavelengths)
+        # trilinear: the upsampled spectra of the 8 neighbouring bins, blended
+        u = [position[k] * size - 0.5 for k, size in enumerate((_N_P + 2, _N_D, _N_H))]
+        t = [x - dr.floor(x) for x in u]
+        value = mi.Spectrum(0.0)
+        for k, texel in enumerate(self.m_table.eval_fetch(position, active)):
+            weight = 1.0
+            for axis in range(3):
+                weight = weight * (t[axis] if (k >> axis) & 1 else 1.0 - t[axis])
+            value += weight * upsampled(texel, si.wavelengths)
+        return value
 
     # ------------------------------------------------------------ half-vector lobe (fitted Beckmann mixture)
 
@@ -307,7 +405,7 @@ class Merl:
         active = active & (cos_i > 0) & (cos_o > 0)
         if not ctx.is_enabled(mi.BSDFFlags.GlossyReflection, 0):
             return mi.Spectrum(0.0), mi.Float(0.0)
-        f = self.lookup(si.wi, wo, active)
+        f = self.lookup(si, wo, active)
         # where the table holds 0 (unmeasured bins), sample() returns no
         # direction, so the density of its directions is 0 there as well
         active = active & dr.any(f > 0)
