@@ -150,13 +150,15 @@ DOMAINS = {
 def fitted_parameters(model: str, params: dict) -> list[str]:
     """The plugin parameters an image-space fit of ``model`` moves, given its
     starting ``params``: kd, ks, the shape (n or m), and a Torrance–Sparrow
-    Fresnel term that the BRDF-space fit fitted (``F0``, or ``eta`` without
-    ``k``); a conductor's ``material`` or (eta, k) stay fixed."""
+    Fresnel term that the BRDF-space fit fitted (``F0`` in place of ks, as
+    :attr:`pbrmodels.fits.models.FitModel.fixed_ks` explains, or ``eta``
+    without ``k``); a conductor's ``material`` or (eta, k) stay fixed."""
     names = ["kd"]
     if model != "lambert":
         names += ["ks", "m" if model == "torrance_sparrow" else "n"]
     if model == "torrance_sparrow":
         if "F0" in params:
+            names.remove("ks")  # a fitted F0 is the specular colour, ks stays (as in BRDF space)
             names.append("F0")
         elif "eta" in params and "k" not in params and "material" not in params:
             names.append("eta")

@@ -186,7 +186,9 @@ def plot_image_space(fit, path, *, heat_max: float = 10.0) -> None:
     fig = plt.figure(figsize=(13.0, 4.0), constrained_layout=True)
     grid = fig.add_gridspec(1, 4, width_ratios=(1.0, 1.0, 1.1, 1.1))
     ax = fig.add_subplot(grid[0])
-    ax.plot(steps, [h["loss"] for h in history], color="#1f77b4", lw=1.0, label="step render")
+    ax.plot(steps, [h["loss"] for h in history], color="#1f77b4", lw=0.6, alpha=0.5, label="step render")
+    ax.plot(steps, _running_mean([h["loss"] for h in history]), color="#1f77b4", lw=1.4,
+            label="running mean (a tenth of the steps)")
     ax.axhline(start["loss"], color="#7f7f7f", ls="--", lw=1.0, label=f"{label} fit (evaluation)")
     ax.axhline(final["loss"], color="#d62728", ls="--", lw=1.0, label="image-space fit (evaluation)")
     ax.set_yscale("log")
@@ -194,8 +196,10 @@ def plot_image_space(fit, path, *, heat_max: float = 10.0) -> None:
     ax.set_ylabel(f"loss ({record['loss_function']})")
     ax.legend(fontsize=7)
     ax = fig.add_subplot(grid[1])
-    ax.plot(steps, [h["delta_e_mean"] for h in history], color="#1f77b4", lw=1.0, label="mean")
-    ax.plot(steps, [h["delta_e_p95"] for h in history], color="#ff7f0e", lw=1.0, label="p95")
+    for key, colour, name in (("delta_e_mean", "#1f77b4", "mean"), ("delta_e_p95", "#ff7f0e", "p95")):
+        series = [h[key] for h in history]
+        ax.plot(steps, series, color=colour, lw=0.6, alpha=0.5)
+        ax.plot(steps, _running_mean(series), color=colour, lw=1.4, label=f"{name} (step renders, running mean)")
     for key, colour in (("delta_e_mean", "#1f77b4"), ("delta_e_p95", "#ff7f0e")):
         ax.axhline(start[key], color=colour, ls=":", lw=1.0)
         ax.axhline(final[key], color=colour, ls="--", lw=1.0)
@@ -213,3 +217,38 @@ def plot_image_space(fit, path, *, heat_max: float = 10.0) -> None:
     fig.suptitle(f"{record.get('model', '')} image-space fit, {record['scene']} scene, "
                  f"{record['steps']} steps at {record['spp']} spp", fontsize=9)
     _save(fig, path)
+
+
+def plot_material_errors(rows: list[dict], path) -> None:
+    """Each model's fit error per measured material, materials sorted by
+    error (as Ngan, Durand and Matusik 2005 plot the MERL materials): the
+    relative RMS error of f cos θo over the directions the loss saw, mean
+    over R, G, B, log scale; materials ordered by their error averaged
+    over the models (:func:`pbrmodels.fits.sweep.material_table`)."""
+    from pbrmodels.fits.sweep import material_table
+
+    plt = _pyplot()
+    materials, models, errors = material_table(rows)
+    x = np.arange(len(materials))
+    fig, ax = plt.subplots(figsize=(max(5.0, 0.28 * len(materials) + 3.0), 4.2))
+    cmap = plt.get_cmap("tab10")
+    for i, model in enumerate(models):
+        values = np.array([errors.get((m, model), np.nan) for m in materials], dtype=float)
+        ax.plot(x, values, marker="o", ms=3, lw=1.0, color=cmap(i % 10), label=model)
+    ax.set_xticks(x, materials, rotation=70, ha="right", fontsize=6 if len(materials) > 20 else 8)
+    ax.set(yscale="log", ylabel="relative RMS error of f cos θo\n(directions the loss saw)",
+           title="fit error per measured material, sorted by error")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _running_mean(values, fraction: float = 0.1) -> np.ndarray:
+    """Trailing mean over ``fraction`` of the series (at least one value)."""
+    values = np.asarray(values, np.float64)
+    width = max(1, int(round(fraction * len(values))))
+    sums = np.concatenate([[0.0], np.cumsum(values)])
+    end = np.arange(1, len(values) + 1)
+    begin = np.maximum(0, end - width)
+    return (sums[end] - sums[begin]) / (end - begin)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from pbrmodels.cli import main
+from pbrmodels.errors import UserError
 from pbrmodels.fits import image_space as isp
 
 #: The rough copper of the comparison test.
@@ -88,7 +89,7 @@ class TestParts:
     def test03_fitted_parameters(self):
         assert isp.fitted_parameters("blinnphong", {"kd": 0, "ks": 0, "n": 1}) == ["kd", "ks", "n"]
         assert isp.fitted_parameters("torrance_sparrow", {"m": 0.2, "material": "Cu"}) == ["kd", "ks", "m"]
-        assert isp.fitted_parameters("torrance_sparrow", {"m": 0.2, "F0": [0.9] * 3})[-1] == "F0"
+        assert isp.fitted_parameters("torrance_sparrow", {"m": 0.2, "F0": [0.9] * 3}) == ["kd", "m", "F0"]
         assert isp.fitted_parameters("torrance_sparrow", {"m": 0.2, "eta": 1.5})[-1] == "eta"
         assert isp.fitted_parameters("lambert", {"kd": [0.5] * 3}) == ["kd"]
 
@@ -100,6 +101,12 @@ class TestParts:
         assert type(bsdf).__name__ == "TorranceSparrow"
         assert isp.mi_params_of(bsdf, "torrance_sparrow")["m"] == pytest.approx(0.25)
         assert type(isp.find_material(isp.load_xml_scene(path, "mat"), "mat")).__name__ == "BlinnPhong"
+        # a Mitsuba reference written into the file: strings, floats, nested rgb
+        reference = isp.load_xml_scene(path, "mat", {"type": "roughplastic", "alpha": 0.1, "distribution": "ggx",
+                                                     "diffuse_reflectance": {"type": "rgb", "value": [0.3, 0.1, 0.1]}})
+        assert isp.find_material(reference, "mat").class_name() == "RoughPlastic"
+        with pytest.raises(UserError, match="no material .bsdf. with id 'nope'"):
+            isp.load_xml_scene(path, "nope", {"type": "diffuse"})
 
     def test05_loss_and_figures(self):
         target = np.full((4, 5, 3), 0.5, np.float32)
