@@ -502,3 +502,33 @@ def test07_spectral_nearest_is_mitsubas_upsampling_of_the_bin(merl_files):
     close = np.all(np.abs(got - want) <= 2e-3 * want + 1e-6, axis=1)
     assert np.mean(close) > 0.99, np.abs(got - want).max()
     assert np.ptp(got, axis=1).max() > 0.1 * got.max()  # a coloured table: the spectra are not flat
+
+
+# ---------------------------------------------------------------- test08: the CLI
+
+
+SCENE_XML = """<scene version="3.0.0">
+  <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+  <sensor type="perspective">
+    <transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/>
+      <rfilter type="box"/></film>
+  </sensor>
+  <emitter type="constant"/>
+  <shape type="sphere"><bsdf type="merl"><string name="filename" value="{name}"/></bsdf></shape>
+</scene>
+"""
+
+
+def test08_cli_render_names_a_bad_merl_file(tmp_path, capsys):
+    """``pbrmodels render`` of a scene whose merl file is truncated: one line, exit 2, no output."""
+    from pbrmodels import cli
+
+    _write_raw(tmp_path / "m.binary", cut=8)
+    scene = tmp_path / "scene.xml"
+    scene.write_text(SCENE_XML.format(name="m.binary"))
+    out = tmp_path / "out" / "m.exr"
+    code = cli.main(["render", str(scene), "--spp", "4", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and not out.exists() and not out.parent.exists()
+    assert "\n" not in err and str(tmp_path / "m.binary") in err and "is truncated" in err, err
