@@ -116,21 +116,18 @@ def run_command(command: str, work) -> int:
         return 2
 
 
-def _interruptible(command: str, work) -> int:
-    """:func:`run_command` in a worker thread; the main thread handles SIGINT/SIGTERM."""
+def _exit_on_signal(label: list[str]):
+    """The SIGINT / SIGTERM handler: roll back, one line, ``os._exit(128 + signum)``.
+
+    ``label[0]`` names the command (``pbrmodels render``) once it is known."""
     from pbrmodels import atomic
-
-    result: dict[str, int] = {}
-
-    def target():
-        result["status"] = run_command(command, work)
 
     def on_signal(signum, frame):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         atomic.abort()  # partial outputs removed; the lock stays taken until exit
         name = signal.Signals(signum).name
-        print(f"pbrmodels {command}: interrupted ({name}); no partial output left", file=sys.stderr)
+        print(f"{label[0]}: interrupted ({name}); no partial output left", file=sys.stderr)
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()
@@ -138,37 +135,56 @@ def _interruptible(command: str, work) -> int:
                 pass
         os._exit(128 + signum)
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        worker = threading.Thread(target=target, name=f"pbrmodels {command}", daemon=True)
-        worker.start()
-        while worker.is_alive():
-            worker.join(_POLL)
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    return on_signal
+
+
+def _in_worker(command: str, work) -> int:
+    """:func:`run_command` in a worker thread while the main thread waits (and handles signals)."""
+    result: dict[str, int] = {}
+
+    def target():
+        result["status"] = run_command(command, work)
+
+    worker = threading.Thread(target=target, name=f"pbrmodels {command}", daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(_POLL)
     return result.get("status", 1)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` (default ``sys.argv[1:]``), run the command, return its exit status."""
+    """Parse ``argv`` (default ``sys.argv[1:]``), run the command, return its exit status.
+
+    Called from the main thread (the ``pbrmodels`` script), SIGINT and SIGTERM
+    are handled from the first line on (see the module docstring); the
+    previous handlers are restored on return.
+    """
+    in_main = threading.current_thread() is threading.main_thread()
+    label = ["pbrmodels"]
+    previous = {}
+    if in_main:
+        handler = _exit_on_signal(label)
+        previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
-    except _ArgumentError as error:
-        command = error.prog.removeprefix("pbrmodels").strip() or None
-        where = f"pbrmodels {command}" if command else "pbrmodels"
-        print(f"{where}: error: {error} (see {where} --help)", file=sys.stderr, flush=True)
-        return 2
-    except SystemExit as exit_:  # --help, --version
-        return exit_.code if isinstance(exit_.code, int) else 0
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+        except _ArgumentError as error:
+            command = error.prog.removeprefix("pbrmodels").strip() or None
+            where = f"pbrmodels {command}" if command else "pbrmodels"
+            print(f"{where}: error: {error} (see {where} --help)", file=sys.stderr, flush=True)
+            return 2
+        except SystemExit as exit_:  # --help, --version
+            return exit_.code if isinstance(exit_.code, int) else 0
+        label[0] = f"pbrmodels {args.command}"
 
-    def work():
-        return args._run(args)
+        def work():
+            return args._run(args)
 
-    if threading.current_thread() is threading.main_thread():
-        return _interruptible(args.command, work)
-    return run_command(args.command, work)
+        return _in_worker(args.command, work) if in_main else run_command(args.command, work)
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old)
 
 
 if __name__ == "__main__":  # pragma: no cover

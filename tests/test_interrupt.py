@@ -1,0 +1,115 @@
+"""SIGINT and SIGTERM stop every long command at once and leave nothing partial.
+
+Each case starts a real ``pbrmodels`` process, waits for a moment of its
+run that the file system shows (the output folder made: the checks passed
+and the work began; a first output file written: the run is half way), sends
+the signal and asserts: exit status 130 (SIGINT) or 143 (SIGTERM), stopped
+within :data:`STOP_LIMIT_S` of the signal even inside a long ``mi.render``
+or JAX call, one "interrupted" line and no traceback on stderr, and the
+folder exactly as it was before the run (a report folder that existed
+keeps its previous page and files; nothing new, no temporary file).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pbrmodels.scene_library import DATA_SCENES
+
+CORNELL = DATA_SCENES / "cornell_box.xml"
+
+#: The issue's limit: from the signal to the end of the process.
+STOP_LIMIT_S = 2.0
+#: How long a run may take to reach its moment on a busy machine.
+REACH_LIMIT_S = 120.0
+
+REFERENCE = json.dumps({"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"})
+LONG_RENDER = ["render", "cornell_box", "--integrator", "gi", "--spp", "100000", "--resolution", "96", "96",
+               "--out", "o/gi.exr"]
+REPORT = ["report", "--out", "r", "--scene", "tiny_box", "--no-previews", "--no-fits"]
+#: A scene manifest whose first render takes a moment and whose second takes hours.
+TINY_BOX = {
+    "title": "A tiny Cornell box", "description": "for interruption tests", "scene": str(CORNELL),
+    "spp": {"preview": 1, "final": 1},
+    "parameters": {"preview": {"resx": 32, "resy": 32}, "final": {"resx": 32, "resy": 32}},
+    "renders": [{"label": "direct", "title": "direct", "integrator": {"type": "path", "max_depth": 2}},
+                {"label": "gi", "title": "gi", "integrator": {"type": "path"},
+                 "spp": {"preview": 10**6, "final": 10**6}}],
+}
+FIT_VERIFY = ["fit", "blinnphong", "--reference", REFERENCE, "--out", "f/fit.json", "--verify", "v",
+              "--verify-spp", "128", "--verify-resolution", "128", "96"]
+SWEEP = ["fit-sweep", "--config", "quick", "--out", "s", "--no-progress"]
+
+CASES = [
+    # id, argv, the path whose appearance is the moment, signal, files made before the run
+    ("render-while-rendering", LONG_RENDER, "o", signal.SIGINT, {}),
+    ("render-into-existing-folder", [*LONG_RENDER[:-1], "o/new/gi.exr"], "o/new", signal.SIGTERM,
+     {"o/gi.exr": "a previous render", "o/notes.txt": "the user's"}),
+    ("render-previews-after-first", ["render", "--out", "p", "--spp", "64", "--resolution", "96", "72"],
+     "p/phong.png", signal.SIGINT, {}),
+    ("report-first-render", REPORT, "r", signal.SIGTERM, {}),
+    ("report-after-first-images", REPORT, "r/scenes/tiny_box/direct.png", signal.SIGINT,
+     {"r/index.html": "the previous page", "r/report.json": "{}",
+      "r/scenes/tiny_box/direct.exr": "the previous image: replaced, then restored"}),
+    ("fit-verify-while-fitting", FIT_VERIFY, "v", signal.SIGINT, {}),
+    ("fit-verify-while-rendering", ["fit", "lambert", *FIT_VERIFY[2:]], "v/reference.exr", signal.SIGTERM, {}),
+    ("fit-sweep-while-fitting", SWEEP, "s", signal.SIGTERM, {}),
+]
+
+
+def _snapshot(folder: Path) -> dict[str, bytes | None]:
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None) for p in folder.rglob("*")}
+
+
+def _wait_for(process: subprocess.Popen, path: Path) -> None:
+    deadline = time.monotonic() + REACH_LIMIT_S
+    while not path.exists():
+        if process.poll() is not None:
+            raise AssertionError(f"the run ended (exit {process.returncode}) before {path} appeared:\n"
+                                 + process.stderr.read())
+        if time.monotonic() > deadline:
+            process.kill()
+            raise AssertionError(f"{path} did not appear within {REACH_LIMIT_S:.0f} s")
+        time.sleep(0.02)
+
+
+@pytest.fixture(scope="module")
+def scene_path(tmp_path_factory) -> str:
+    folder = tmp_path_factory.mktemp("scenes")
+    (folder / "tiny_box.json").write_text(json.dumps(TINY_BOX))
+    return str(folder)
+
+
+@pytest.mark.parametrize("argv, moment, signum, before",
+                         [pytest.param(a, m, s, b, id=i) for i, a, m, s, b in CASES])
+def test_signal_stops_at_once_and_leaves_nothing(argv, moment, signum, before, tmp_path, scene_path):
+    for name, text in before.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+    state = _snapshot(tmp_path)
+    process = subprocess.Popen([sys.executable, "-m", "pbrmodels.cli", *argv], cwd=tmp_path, text=True,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               env={**os.environ, "PYTHONUNBUFFERED": "1", "PBRMODELS_SCENE_PATH": scene_path})
+    try:
+        _wait_for(process, tmp_path / moment)
+        sent = time.monotonic()
+        process.send_signal(signum)
+        out, err = process.communicate(timeout=30)
+        stopped = time.monotonic() - sent
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 128 + signum, err
+    assert stopped < STOP_LIMIT_S, f"{stopped:.2f} s from {signal.Signals(signum).name} to exit"
+    assert "Traceback" not in err and err.strip().splitlines()[-1].endswith("no partial output left"), err
+    assert out == ""
+    assert _snapshot(tmp_path) == state, set(_snapshot(tmp_path)) ^ set(state)
