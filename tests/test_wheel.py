@@ -64,6 +64,13 @@ class Installed:
         return json.loads(self.run(self.python, "-c", code, **kw).stdout.strip().splitlines()[-1])
 
 
+def _check(*command, cwd=None) -> None:
+    """Run a set-up command; fail with its output (pip's reasons) if it fails."""
+    done = subprocess.run([str(c) for c in command], capture_output=True, text=True, cwd=cwd)
+    if done.returncode != 0:
+        raise AssertionError(f"{' '.join(map(str, command))} exited {done.returncode}:\n{done.stdout}\n{done.stderr}")
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> Installed:
     root = tmp_path_factory.mktemp("wheel")
@@ -77,17 +84,15 @@ def installed(tmp_path_factory) -> Installed:
     # pyproject needs setuptools >= 77: build with this environment's when it has one (no index
     # needed), else in pip's isolated build environment.
     isolation = ["--no-build-isolation"] if _setuptools_is_recent() else []
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q", "-w", str(root / "dist"),
-                    *isolation], check=True, capture_output=True, cwd=root)
+    _check(sys.executable, "-m", "pip", "wheel", src, "--no-deps", "-q", "-w", root / "dist", *isolation, cwd=root)
     wheel, = (root / "dist").glob("pbrmodels-*.whl")
 
     env = Installed(root)
     env.work.mkdir()
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env.venv)], check=True)
+    _check(sys.executable, "-m", "venv", "--without-pip", env.venv)
     # Install before the dependencies become visible, so that pip sees an empty environment
     # (and never the checkout's editable pbrmodels).
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(env.python), "install", "--no-deps",
-                    "--no-index", "-q", str(wheel)], check=True, capture_output=True)
+    _check(sys.executable, "-m", "pip", "--python", env.python, "install", "--no-deps", "--no-index", "-q", wheel)
     site = Path(env.python_json("import json, sysconfig; print(json.dumps(sysconfig.get_paths()['purelib']))"))
     ours = dict.fromkeys([sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])
     (site / "_pbrmodels_test_dependencies.pth").write_text("".join(f"{p}\n" for p in ours))
