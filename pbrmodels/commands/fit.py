@@ -161,7 +161,11 @@ def run(args) -> int:
         Path(tmp).write_text(json.dumps(result, indent=1) + "\n")
     shape = {k: v for k, v in result["params"].items() if k in ("n", "m")}
     print(f"{args.model}: " + ", ".join(f"{k} = {v:.5g}" for k, v in shape.items())
-          + (", " if shape else "") + f"loss {result['loss']:.4g} → {out}")
+          + (", " if shape else "") + f"loss {result['loss']:.4g}"
+          + (f", reflected light {quality['reflected_light_error']:.1%} off the reference on average over "
+             f"{quality['region']}" if "reflected_light_error" in (quality := result.get("fit_quality", {})) else "")
+          + (f", mean ΔE2000 {result['verify']['delta_e_mean']:.2f}" if "verify" in result else "")
+          + f" → {out}")
     return 0
 
 
