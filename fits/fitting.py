@@ -114,7 +114,9 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
         (they load back as ``mi.load_dict({"type": model, **params})`` for
         the three plugins), ``bsdf`` (that dictionary; Mitsuba's
         ``diffuse`` for Lambert), ``loss``, ``loss_function``,
-        ``max_theta_deg``, ``relative_error`` (``rms`` and ``max`` per
+        ``max_theta_deg``, ``fit_quality`` (the figures to read:
+        :func:`fit_quality`), ``how_to_read`` (:data:`HOW_TO_READ`),
+        ``relative_error`` (``rms`` and ``max`` per
         channel over the whole sample set), ``relative_error_fitted`` (the
         same over the directions the loss saw), ``converged``, ``steps``,
         ``starts``, ``fresnel``, ``seconds`` and ``sample_set``.
@@ -172,6 +174,8 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
                                  max_theta_deg, conserve_energy, share + sample_seconds,
                                  sampling_variant(references[i], variant), directions)
             results[i]["sample_set"]["samples"] = _samples(sampled[i][0], directions, max_theta_deg)
+            results[i]["fit_quality"]["reflected_light_error"] = reflected_light_error(
+                fit_model, solution.params, sampled[i][0], sampled[i][1], directions, max_theta_deg)
     failed = [r for r in results if not r["converged"]]
     if failed:
         warnings.warn(f"{len(failed)} of {len(results)} {model} fits did not converge "
@@ -260,6 +264,68 @@ def fit(model: str, reference: dict, *, loss: str = "ngan", fit_fresnel: str | N
                           sample_set=sample_set)[0]
 
 
+#: One line per figure of a fit's JSON, written into it as ``how_to_read``.
+HOW_TO_READ = {
+    "fit_quality.relative_l2_fitted": "relative L2 (RMS) error of the reflected radiance f·cos θo over the "
+                                      "directions the fit saw (θi, θo ≤ max_theta_deg), mean over R, G, B. It "
+                                      "weighs the specular peak heavily: an empirical lobe of a slightly other "
+                                      "shape gives 0.3-0.7 even where the renders look alike (ΔE2000 < 1), so "
+                                      "use it to compare fits of one reference, and read reflected_light_error "
+                                      "and verify.delta_e_mean for how different the material looks",
+    "fit_quality.relative_l2_all": "the same over the whole sample set, grazing directions included, which the "
+                                   "loss leaves out: larger, often 0.3-0.9, because empirical lobes miss the "
+                                   "reference's grazing Fresnel and shadowing; not a failure of the fit",
+    "fit_quality.reflected_light_error": "relative difference of the light reflected per incident direction "
+                                         "(∫ f cos θo over the fitted θo), mean over θi and R, G, B: 0.03 means "
+                                         "the model reflects about 3 % more or less light than the reference, "
+                                         "whatever the exact shape of its lobe",
+    "fit_quality.worst_relative_fitted": "largest |f - ρ| cos θo over the fitted directions, relative to the "
+                                         "largest ρ cos θo (the peak): where the shape differs most",
+    "loss": "the minimised loss itself (cosine-weighted L2, or log-compressed); its scale depends on the "
+            "reference's albedo, so compare it between fits of one reference only",
+    "relative_error / relative_error_fitted": "the per-channel rms and max figures behind fit_quality, over the "
+                                              "whole set and over the fitted directions",
+    "verify.delta_e_mean": "with --verify: mean CIEDE2000 between the reference and fitted renders; about 1 "
+                           "is a just-noticeable difference, above 3-5 clearly visible",
+}
+
+
+def reflected_light_error(fit_model, params: dict, rho: np.ndarray, data, directions: DirectionSet,
+                          max_theta_deg: float) -> float:
+    """How much more or less light the fitted model reflects than the
+    reference: for each incident direction θi of the set, the relative
+    difference |a_fit − a_ref| / a_ref of a(θi) = ∫ f cos θo dωo over the
+    fitted θo (the set's quadrature weights), averaged over θi and R, G, B.
+    Insensitive to the lobe's exact shape, which the L2 figures weigh heavily."""
+    import jax.numpy as jnp
+
+    inside = shared_inside(directions, max_theta_deg) & np.all(np.isfinite(rho), axis=1)
+    p = {k: jnp.asarray(v) for k, v in params.items()}
+    f = np.asarray(fit_model.brdf(p, jnp.asarray(directions.wi[inside]), jnp.asarray(directions.wo[inside]), data))
+    w = (directions.weight * directions.cos_theta_o)[inside][:, None]
+    theta = directions.theta_i[inside]
+    errors = []
+    for t in np.unique(theta):
+        rows = theta == t
+        a_ref, a_fit = np.sum(w[rows] * rho[inside][rows], axis=0), np.sum(w[rows] * f[rows], axis=0)
+        ok = a_ref > 1e-12
+        errors.extend(np.abs(a_fit[ok] - a_ref[ok]) / a_ref[ok])
+    return round(float(np.mean(errors)), 4) if errors else float("nan")
+
+
+def fit_quality(solution, max_theta_deg: float) -> dict:
+    """The fit's errors as a user reads them (see :data:`HOW_TO_READ`): the
+    relative L2 error of f·cos θo over the fitted directions and over all,
+    and the worst relative difference, each the mean over R, G, B."""
+    def mean(values):
+        return round(float(np.mean(values)), 4)
+
+    return {"relative_l2_fitted": mean(solution.relative_error_fitted["rms"]),
+            "relative_l2_all": mean(solution.relative_error["rms"]),
+            "worst_relative_fitted": mean(solution.relative_error_fitted["max"]),
+            "region": f"θi, θo ≤ {max_theta_deg:g}°"}
+
+
 def _record(model, reference, fit_model, solution, fresnel, how, loss, max_theta_deg,
             conserve_energy, seconds, variant, directions) -> dict:
     import pbrmodels
@@ -276,6 +342,8 @@ def _record(model, reference, fit_model, solution, fresnel, how, loss, max_theta
         "conserve_energy": conserve_energy,
         "relative_error": solution.relative_error,
         "relative_error_fitted": solution.relative_error_fitted,
+        "fit_quality": fit_quality(solution, max_theta_deg),
+        "how_to_read": HOW_TO_READ,
         "converged": solution.converged,
         "steps": solution.steps,
         "starts": solution.starts,
