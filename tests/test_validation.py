@@ -35,6 +35,23 @@ CHECKS = ["energy", "albedo_mc", "chi2[θi=0°]", "chi2[θi=45°]", "chi2[θi=80
           "reciprocity", "finite", "scalar_vs_jit", "gradients"]
 
 
+@pytest.fixture(scope="module")
+def merl_file(tmp_path_factory):
+    """A MERL-format table of a Beckmann copper (no MERL file is committed or downloaded)."""
+    import pbrmodels
+    from pbrmodels import measured
+
+    pbrmodels.set_variant("llvm_ad_rgb")
+    data = measured.tabulate_bsdf({"type": "roughconductor", "alpha": 0.2, "material": "Cu"})
+    return measured.write_merl(tmp_path_factory.mktemp("merl") / "cu.binary", data.f, data.valid)
+
+
+def test_passes_merl(merl_file):
+    report = validate({"type": "merl", "filename": str(merl_file)}, quick=True)
+    assert report.passed, report.summary()
+    assert {c.name for c in report.checks if c.verdict == "skip"} == {"gradients"}  # a table: nothing to differentiate
+
+
 @pytest.mark.parametrize("name", PASSING)
 def test_passes(name):
     report = validate(PASSING[name], quick=True)

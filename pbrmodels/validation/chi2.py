@@ -5,7 +5,10 @@ a (φ, cos θ) histogram and integrates ``pdf`` over the same cells; the
 hypothesis "sample draws from pdf" is rejected at significance 0.01. The
 settings are those of Mitsuba's BSDF tests (``src/bsdfs/tests``): 10⁶
 samples on a 101-row grid with 4×4 trapezoid points per cell, and 2·10⁶
-samples, 201 rows, 8×8 points for sharp lobes.
+samples, 201 rows, 8×8 points for sharp lobes (here also for every lobe at
+θi ≥ 60°, where the coarse grid's integration error alone rejects correct
+samplers). Each test is held to 0.01 on its own, as in Mitsuba's tests (no
+correction for running three).
 
 The domain's pole is turned to +y (:class:`EquatorialDomain`): the
 incident directions lie in the xz plane, so every lobe sits on the
@@ -49,6 +52,11 @@ SIGNIFICANCE = 0.01
 #: a lobe whose pdf peaks above this (sr⁻¹) gets the sharp-lobe settings
 SHARP_PDF = 20.0
 
+#: ... and so does every lobe at or beyond this incident angle (degrees): on 101 rows the trapezoid
+#: rule's error alone rejects Mitsuba's own roughconductor (α = 0.2) at θi = 80° (p = 0.0006 to 0.16
+#: over five seeds; 0.61 to 0.83 on the fine grid)
+GRAZING_DEG = 60.0
+
 CLAIM = f"sample() draws directions with the density pdf() reports: χ² p-value >= {SIGNIFICANCE:g}"
 
 
@@ -81,9 +89,40 @@ def peak_pdf(bsdf, wi: np.ndarray, ctx=None, grid: tuple[int, int] = (256, 512))
     return float(np.nanmax(pdf)) if np.isfinite(pdf).any() else math.inf
 
 
+def bsdf_adapter(bsdf, wi: np.ndarray, ctx=None):
+    """The sample and pdf functors of :func:`mitsuba.chi2.BSDFAdapter`, on a loaded BSDF.
+
+    ``BSDFAdapter`` builds the BSDF from its dictionary on every call, which
+    costs seconds for a measured table; these functors do what its do (the
+    sample's weight is 1, or 0 where ``sample`` returned a zero weight;
+    ``si.uv`` = (0.5, 0.5)) on one object. A rejected sample also gets a
+    harmless direction: it adds nothing to the histogram, but the harness
+    still maps its wo into the domain and fails on a NaN there (Mitsuba's
+    GGX sampler returns one now and then).
+    """
+    ctx = ctx or mi.BSDFContext()
+
+    def interaction(n):
+        si = dr.zeros(mi.SurfaceInteraction3f, n)
+        si.wi = mi.Vector3f(*map(float, wi))
+        si.uv = mi.Point2f(0.5, 0.5)
+        return si
+
+    def sample_func(sample):
+        bs, weight = bsdf.sample(ctx, interaction(dr.width(sample)), sample[0],
+                                 mi.Point2f(sample[1], sample[2]))
+        used = dr.any(weight != 0)
+        return dr.select(used, bs.wo, mi.Vector3f(0, 0, 1)), dr.select(used, mi.Float(1.0), mi.Float(0.0))
+
+    def pdf_func(wo):
+        return bsdf.pdf(ctx, interaction(dr.width(wo)), wo)
+
+    return sample_func, pdf_func
+
+
 def chi2_test(bsdf_dict: dict, theta_deg: float, *, quick: bool = False, sharp: bool | None = None,
               seed: int = 0):
-    """Build and run Mitsuba's ``ChiSquareTest`` at one incident angle.
+    """Build and run Mitsuba's ``ChiSquareTest`` at one incident angle (functors: :func:`bsdf_adapter`).
 
     Parameters
     ----------
@@ -95,7 +134,8 @@ def chi2_test(bsdf_dict: dict, theta_deg: float, *, quick: bool = False, sharp: 
         The reduced settings (fewer samples, coarser grid).
     sharp : bool, optional
         Force (or refuse) the sharp-lobe settings; by default a lobe whose
-        pdf peaks above :data:`SHARP_PDF` gets them.
+        pdf peaks above :data:`SHARP_PDF`, or at θi ≥ :data:`GRAZING_DEG`,
+        gets them.
     seed : int
         Seed of the harness's sample generator.
 
@@ -107,24 +147,16 @@ def chi2_test(bsdf_dict: dict, theta_deg: float, *, quick: bool = False, sharp: 
     settings : dict
         The ``res``, ``ires`` and ``sample_count`` used.
     """
-    from mitsuba.chi2 import BSDFAdapter, ChiSquareTest
+    from mitsuba.chi2 import ChiSquareTest
 
     bsdf = evaluate.load_bsdf(bsdf_dict)
     ctx = evaluate.validation_context(bsdf)
     wi = evaluate.incident(theta_deg)
     if sharp is None:
-        sharp = peak_pdf(bsdf, wi, ctx) > SHARP_PDF
+        sharp = theta_deg >= GRAZING_DEG or peak_pdf(bsdf, wi, ctx) > SHARP_PDF
     key = ("quick-" if quick else "") + ("sharp" if sharp else "default")
     settings = dict(SETTINGS["quick" if key == "quick-default" else key])
-    adapter_sample, pdf_func = BSDFAdapter(bsdf_dict["type"], dict(bsdf_dict), wi=wi.tolist(), ctx=ctx)
-
-    def sample_func(sample):
-        # A rejected sample (weight 0) adds nothing to the histogram, but the harness still maps
-        # its wo into the domain and fails on a NaN there (Mitsuba's GGX sampler returns one now
-        # and then): give rejected samples a harmless direction.
-        wo, weight = adapter_sample(sample)
-        return dr.select(weight > 0, wo, mi.Vector3f(0, 0, 1)), weight
-
+    sample_func, pdf_func = bsdf_adapter(bsdf, wi, ctx)
     test = ChiSquareTest(domain=equatorial_domain(), sample_func=sample_func, pdf_func=pdf_func,
                          sample_dim=3, seed=seed, **settings)
     passed = bool(test.run(SIGNIFICANCE, quiet=True))

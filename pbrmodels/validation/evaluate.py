@@ -10,6 +10,8 @@ check and a few small exact checks use.
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
 
 import drjit as dr
@@ -17,6 +19,29 @@ import mitsuba as mi
 import numpy as np
 
 from pbrmodels.errors import UserError
+
+
+#: BSDFs loaded inside :func:`reusing_loads`, by (variant, dictionary as JSON)
+_loaded: dict | None = None
+
+
+@contextlib.contextmanager
+def reusing_loads():
+    """Inside this block :func:`load_bsdf` loads each dictionary once per variant.
+
+    :func:`pbrmodels.validation.validate` runs its checks in one, so that a
+    BSDF that is slow to build (a measured table) is built once, not once
+    per check. The checks leave the objects as they found them.
+    """
+    global _loaded
+    outer = _loaded
+    if outer is None:
+        _loaded = {}
+    try:
+        yield
+    finally:
+        if outer is None:
+            _loaded = None
 
 
 def load_bsdf(bsdf_dict: dict):
@@ -30,6 +55,15 @@ def load_bsdf(bsdf_dict: dict):
     """
     if not isinstance(bsdf_dict, dict) or "type" not in bsdf_dict:
         raise UserError(f"a BSDF is a load_dict dictionary with a 'type', got {bsdf_dict!r}")
+    if _loaded is None:
+        return _load(bsdf_dict)
+    key = (mi.variant(), json.dumps(bsdf_dict, sort_keys=True, default=str))
+    if key not in _loaded:
+        _loaded[key] = _load(bsdf_dict)
+    return _loaded[key]
+
+
+def _load(bsdf_dict: dict):
     try:
         bsdf = mi.load_dict(dict(bsdf_dict))
     except Exception as error:  # Mitsuba raises RuntimeError; Python plugins may raise anything

@@ -103,13 +103,15 @@ def gradient_against_fd(bsdf, key: str, wi: np.ndarray, wo: np.ndarray, ctx=None
         total = dr.mean(value, axis=None)
         return total, x
 
-    total, x = mean_eval(0.0, grad=True)
-    dr.backward(total)
-    ad = _scalar(dr.sum(dr.grad(x), axis=None))
-    mean = _scalar(dr.detach(total))
-    fd = _difference(lambda offset: _scalar(mean_eval(offset)[0]), mean, step)
-    params[key] = original
-    params.update()
+    try:
+        total, x = mean_eval(0.0, grad=True)
+        dr.backward(total)
+        ad = _scalar(dr.sum(dr.grad(x), axis=None))
+        mean = _scalar(dr.detach(total))
+        fd = _difference(lambda offset: _scalar(mean_eval(offset)[0]), mean, step)
+    finally:  # leave the BSDF as it was (validate reuses the object)
+        params[key] = original
+        params.update()
     # float32 round-off of the two means, amplified by 1/(2h), bounds what FD can resolve
     allowed = RELATIVE * max(abs(fd), abs(ad)) + 1e-5 * abs(mean) / step
     return {"value": x0.tolist(), "step": step, "ad": ad, "fd": fd, "mean": mean, "allowed": allowed}

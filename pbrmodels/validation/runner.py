@@ -160,6 +160,16 @@ def validate(bsdf_dict: dict, *, variant: str = DEFAULT_VARIANT, quick: bool = F
         ensure_writable(out, directory=True)
     activate = PluginLoader(plugin)
     activate(variant)
+    with evaluate.reusing_loads():
+        report = _run_checks(bsdf_dict, variant, quick, activate)
+    if out is not None:
+        from pbrmodels.validation.html import write_report
+
+        write_report(report, out)
+    return report
+
+
+def _run_checks(bsdf_dict: dict, variant: str, quick: bool, activate: PluginLoader) -> Report:
     bsdf = evaluate.load_bsdf(bsdf_dict)  # bad parameters: UserError before any check runs
     if not evaluate.validated_flags(bsdf):
         raise UserError(f"{bsdf_dict['type']!r} has only delta or null components (a mirror, a smooth "
@@ -195,8 +205,4 @@ def validate(bsdf_dict: dict, *, variant: str = DEFAULT_VARIANT, quick: bool = F
 
     bsdf = evaluate.load_bsdf(bsdf_dict)  # the scalar check switched variants and back
     report.lobes = [lobes.plane_of_incidence(bsdf, theta) for theta in chi2.ANGLES]
-    if out is not None:
-        from pbrmodels.validation.html import write_report
-
-        write_report(report, out)
     return report
