@@ -46,6 +46,11 @@ Validation [:mod:`pbrmodels.validation`]
     :func:`validate` (every check on any BSDF, one of ours, a Mitsuba
     built-in or the user's own plugin, into a report); the subpackage
     ``pbrmodels.validation`` has each check as a function.
+Measured materials [:mod:`pbrmodels.measured`]
+    the module ``pbrmodels.measured``: ``read_merl``, ``write_merl``,
+    ``tabulate_bsdf`` (a MERL table of any Mitsuba BSDF) and the half/diff
+    angles; fit a MERL file as the reference ``{"type": "merl",
+    "filename": ...}``.
 Geometry [:mod:`pbrmodels.lowpoly`, :mod:`pbrmodels.normals`]
     :func:`uv_sphere`, :func:`vertex_normals`, :func:`to_mitsuba_mesh`.
 Comparing images [:mod:`pbrmodels.compare`]
@@ -115,7 +120,7 @@ _LAZY = {
 
 #: Modules that are part of the public API as a whole (``pbrmodels.halftone``
 #: is the module: a function of the same name here would shadow it).
-_SUBPACKAGES = ("reference", "fits", "halftone", "validation")
+_SUBPACKAGES = ("reference", "fits", "halftone", "validation", "measured")
 
 __all__ = sorted(["__version__", "register", "set_variant", "versions", "LLVMVersionError", "UserError",
                   *_SUBPACKAGES, *_LAZY])
