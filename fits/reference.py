@@ -216,12 +216,13 @@ def load_bsdf(reference: dict, variant: str = DEFAULT_VARIANT):
 
 
 def _mitsuba_message(error: Exception) -> str:
-    """The innermost message of a Mitsuba parser error, on one line."""
-    text = " ".join(str(error).split())
-    for marker in ("failed to instantiate", "While loading"):
-        if marker in text:
-            text = text[text.index(marker):]
-    return text.replace('dictionary node "root": ', "")
+    """Mitsuba's parser error on one line (:func:`pbrmodels.render.mitsuba_message`:
+    a plugin's own message without the flattened traceback, unreferenced
+    properties listed by name), without the ``node 'root'`` prefix."""
+    from pbrmodels.render import mitsuba_message
+
+    text = mitsuba_message(error)
+    return text.removeprefix("node 'root': ")
 
 
 @functools.lru_cache(maxsize=None)
