@@ -37,11 +37,14 @@ Sampling a BSDF on a direction set [:mod:`pbrmodels.fits.directions`, :mod:`pbrm
     :func:`eval_bsdf` (f of a loaded BSDF at any direction pairs).
 Fitting [:mod:`pbrmodels.fits`]
     :func:`fit`, :func:`fit_references` (every option spelled out),
-    :func:`verify` (image-space check), :class:`FitWarning`; the
+    :func:`verify` (image-space check), :func:`fit_image_space` (fits by
+    differentiable rendering), :class:`FitWarning`; the
     subpackage ``pbrmodels.fits`` has sweeps and plots.
 Scenes and rendering [:mod:`pbrmodels.scenes`, :mod:`pbrmodels.render`, :mod:`pbrmodels.preview`]
     :func:`material_preview`, :data:`PREVIEW_MATERIALS`,
-    :func:`render_scene`, :func:`load_scene`, :func:`render_previews`.
+    :func:`render_scene`, :func:`render_converged` (passes until a target
+    error, with the per-pixel standard error), :func:`load_scene`,
+    :func:`render_previews`.
 Validation [:mod:`pbrmodels.validation`]
     :func:`validate` (every check on any BSDF, one of ours, a Mitsuba
     built-in or the user's own plugin, into a report); the subpackage
@@ -90,10 +93,12 @@ _LAZY = {
     "fit_references": "pbrmodels.fits.fitting",
     "FitWarning": "pbrmodels.fits.fitting",
     "verify": "pbrmodels.fits.verify",
+    "fit_image_space": "pbrmodels.fits.image_space",
     # scenes and rendering
     "material_preview": "pbrmodels.scenes",
     "PREVIEW_MATERIALS": "pbrmodels.scenes",
     "render_scene": "pbrmodels.render",
+    "render_converged": "pbrmodels.render",
     "load_scene": "pbrmodels.render",
     "render_previews": "pbrmodels.preview",
     # validation
