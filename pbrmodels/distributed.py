@@ -109,6 +109,7 @@ class DaskExecutor:
         from distributed import Client, LocalCluster
 
         threads = threads or max(1, (os.cpu_count() or 1) // workers)
+        _quiet()
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.CRITICAL,
                                env={THREADS_ENV: str(threads)})
@@ -163,11 +164,21 @@ class DaskExecutor:
                 future.cancel()
 
     def close(self) -> None:
+        _quiet()  # a local cluster logs its shutdown at INFO level otherwise
         with contextlib.suppress(Exception):
             self.client.close()
         if self.cluster is not None:
             with contextlib.suppress(Exception):
                 self.cluster.close()
+
+
+def _quiet() -> None:
+    """Only Dask's errors on stderr: the command's own progress bar and messages stay readable."""
+    import logging
+
+    for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core",
+                 "distributed.worker", "distributed.deploy"):
+        logging.getLogger(name).setLevel(logging.ERROR)
 
 
 def _result(future):
