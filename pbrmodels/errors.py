@@ -24,9 +24,9 @@ class UserError(Exception):
 #: Messages of Dr.Jit / Mitsuba / JAX / NumPy errors that mean "too large
 #: for this machine", not a bug: (pattern, what to tell the user).
 _RESOURCE_ERRORS = [
-    (re.compile(r"invalid size specified|size exceeds|too large|maximum.*size|exceeds.*maximum", re.I),
-     "the requested size is larger than Dr.Jit can allocate; use a smaller resolution or spp"),
-    (re.compile(r"out of memory|bad_alloc|cannot allocate|allocation of .* failed|RESOURCE_EXHAUSTED", re.I),
+    (re.compile(r"invalid size specified|Maximum allowed size exceeded|exceeds the maximum (array )?size"),
+     "the requested size is larger than Dr.Jit or NumPy can allocate; use a smaller resolution or spp"),
+    (re.compile(r"out of memory|std::bad_alloc|jit_malloc\(\)|RESOURCE_EXHAUSTED", re.I),
      "out of memory; use a smaller resolution, spp or sample set"),
 ]
 
@@ -60,7 +60,8 @@ def user_message(error: BaseException) -> str | None:
         return one_line(str(error))
     if isinstance(error, MemoryError):
         return "out of memory; use a smaller resolution, spp or sample set"
-    if isinstance(error, RuntimeError) or type(error).__name__ in ("XlaRuntimeError", "JaxRuntimeError"):
+    if isinstance(error, (RuntimeError, ValueError)) or type(error).__name__ in ("XlaRuntimeError",
+                                                                                  "JaxRuntimeError"):
         text = str(error)
         for pattern, advice in _RESOURCE_ERRORS:
             if pattern.search(text):
