@@ -396,6 +396,27 @@ def directions_from_half_diff(theta_h, theta_d, phi_d, phi_h=0.0) -> tuple[np.nd
     return wi, wo
 
 
+def bin_centre_directions() -> tuple[np.ndarray, np.ndarray]:
+    """``directions_from_half_diff(*bin_centres())`` (φh = 0), the (1 458 000, 3) pairs
+    (wi, wo) of the bin centres, computed from the separable axes (trigonometry on
+    the 90 + 90 + 180 axis values only, about 5× faster)."""
+    theta_h, theta_d, phi_d = (np.asarray(a[index]) for a, index in
+                               zip(bin_centres(), [(slice(None), 0, 0), (0, slice(None), 0), (0, 0, slice(None))]))
+    sin_h, cos_h = np.sin(theta_h)[:, None, None], np.cos(theta_h)[:, None, None]
+    sin_d, cos_d = np.sin(theta_d)[None, :, None], np.cos(theta_d)[None, :, None]
+    dx, dy, dz = sin_d * np.cos(phi_d)[None, None, :], sin_d * np.sin(phi_d)[None, None, :], cos_d
+    wi = np.empty((*MERL_SHAPE, 3))
+    wi[..., 0] = cos_h * dx + sin_h * dz
+    wi[..., 1] = dy
+    wi[..., 2] = cos_h * dz - sin_h * dx
+    two_cos_d = 2.0 * wi[..., 0] * sin_h + 2.0 * wi[..., 2] * cos_h  # 2 (wi · h)
+    wo = np.empty_like(wi)
+    wo[..., 0] = two_cos_d * sin_h - wi[..., 0]
+    wo[..., 1] = -wi[..., 1]
+    wo[..., 2] = two_cos_d * cos_h - wi[..., 2]
+    return wi.reshape(-1, 3), wo.reshape(-1, 3)
+
+
 # ---------------------------------------------------------------- lookup in numpy
 
 
@@ -450,7 +471,7 @@ def tabulate_bsdf(bsdf, variant: str = "llvm_ad_rgb") -> MerlData:
         if "rgb" not in mi.variant():
             raise ValueError(f"tabulate_bsdf needs an RGB variant, not {mi.variant()!r}")
         obj = mi.load_dict(bsdf) if isinstance(bsdf, dict) else bsdf
-        wi, wo = directions_from_half_diff(*bin_centres())
+        wi, wo = bin_centre_directions()
         valid = (wi[:, 2] > 0) & (wo[:, 2] > 0)
         if dr.is_jit_v(mi.Float):
             si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
