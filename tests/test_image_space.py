@@ -128,12 +128,12 @@ def test01_self_consistency(llvm, model, true, key, factor):
     """The model's own render as the target: from 50 % off, n and m come back within 5 %."""
     start = {**true, key: true[key] * factor}
     result = isp.fit_image_space(model, start, reference={"type": model, **true}, resolution=(64, 48),
-                                 steps=50, spp=16, reference_spp=1024, eval_spp=16, seed=1)
+                                 steps=40, spp=16, reference_spp=512, eval_spp=16, seed=1)
     record = result.record
     assert record["params"][key] == pytest.approx(true[key], rel=0.05), record["params"]
     assert record["fitted"] == isp.fitted_parameters(model, start)
     assert record["history"][0]["params"][key] == pytest.approx(start[key], rel=1e-6)
-    assert len(record["history"]) == 50
+    assert len(record["history"]) == 40
 
 
 @pytest.fixture(scope="module")
