@@ -17,19 +17,21 @@ from pbrmodels.atomic import ensure_writable, transactional, write_text
 from pbrmodels.errors import UserError
 from pbrmodels.exr import write_exr
 from pbrmodels.imaging import contact_sheet, write_png
-from pbrmodels.render import render_converged
+from pbrmodels.render import SceneRecipe, render_converged
 from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
 
 
 @transactional  # a failed or interrupted run leaves out_dir as it was
 def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[int, int] = (320, 240),
                     variant: str = "llvm_ad_rgb", seed: int = 0, materials: dict | None = None,
-                    progress=sys.stderr) -> dict[str, dict]:
+                    progress=sys.stderr, executor=None) -> dict[str, dict]:
     """Render each material and write ``<name>.exr``, ``<name>.png`` and
     ``contact_sheet.png`` into ``out_dir``.
 
     Returns ``{name: {"exr": path, "png": path, "metadata": {...}}}``. The
     output folder is checked for writability before anything is rendered.
+    ``executor`` (:mod:`pbrmodels.distributed`) runs the render passes, the
+    scene sent as a :class:`~pbrmodels.render.SceneRecipe`; in-process by default.
     """
     materials = PREVIEW_MATERIALS if materials is None else materials
     if not materials:
@@ -42,7 +44,9 @@ def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[in
     tiles, labels = [], []
     for i, (name, bsdf) in enumerate(materials.items(), 1):
         start = time.perf_counter()
-        result = render_converged(material_preview(bsdf, resolution), spp=spp, seed=seed, variant=variant)
+        scene = (SceneRecipe.of(material_preview, bsdf=bsdf, resolution=list(resolution))
+                 if executor is not None and executor.distributed else material_preview(bsdf, resolution))
+        result = render_converged(scene, spp=spp, seed=seed, variant=variant, executor=executor)
         image, meta = result.image, result.metadata
         meta = {"scene": "material_preview", "plugin": bsdf["type"], "parameters": bsdf, **meta}
         exr = write_exr(out_dir / f"{name}.exr", image, meta, layers=result.layers or None)  # + stderr layer

@@ -186,7 +186,7 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
         options = {**PREVIEW_SETTINGS[quality], **(preview_options or {})}
         _say(progress, f"material previews: {options['spp']} spp, {options['resolution'][0]}×{options['resolution'][1]}")
         report.previews = render_previews(out_dir / "previews", variant=PREVIEW_VARIANT, seed=seed,
-                                          progress=progress, **options)
+                                          progress=progress, executor=executor, **options)
     else:
         report.preview_note = "left out (--no-previews)"
 
