@@ -105,7 +105,8 @@ class MerlData:
         return int(np.count_nonzero(self.valid))
 
     def table(self) -> np.ndarray:
-        """``f`` with invalid bins set to 0, as float32: what a renderer looks up."""
+        """``f`` with invalid bins set to 0, as float32 (the ``merl`` plugin then fills
+        them from their measured neighbours: :func:`pbrmodels.plugins.bsdfs.merl.filled_table`)."""
         return np.where(self.valid[..., None], self.f, 0.0).astype(np.float32)
 
 
@@ -136,7 +137,10 @@ def read_merl(path: str | os.PathLike) -> MerlData:
     if path.is_dir():
         raise UserError(f"{name} is a folder, not a MERL .binary file")
     try:
-        raw = path.read_bytes()
+        size = path.stat().st_size
+        # a file of the wrong size is refused from its header alone, without reading it all
+        with path.open("rb") as file:
+            raw = file.read() if size == _FILE_BYTES else file.read(_HEADER_BYTES)
     except OSError as error:
         raise UserError(f"{name}: cannot read it ({error.strerror or error})") from None
     if len(raw) < _HEADER_BYTES:
@@ -145,9 +149,9 @@ def read_merl(path: str | os.PathLike) -> MerlData:
     if dims != MERL_SHAPE:
         raise UserError(f"{name} has a wrong header: bins {dims[0]} {dims[1]} {dims[2]}, "
                         f"expected 90 90 180 (θh, θd, φd)")
-    if len(raw) != _FILE_BYTES:
-        what = "is truncated" if len(raw) < _FILE_BYTES else "is too long"
-        raise UserError(f"{name} {what}: {len(raw)} bytes, a 90×90×180 MERL table has {_FILE_BYTES}")
+    if size != _FILE_BYTES:
+        what = "is truncated" if size < _FILE_BYTES else "is too long"
+        raise UserError(f"{name} {what}: {size} bytes, a 90×90×180 MERL table has {_FILE_BYTES}")
     values = np.frombuffer(raw, "<f8", 3 * MERL_BINS, offset=_HEADER_BYTES).reshape(3, *MERL_SHAPE)
     if np.all(np.isnan(values)):
         raise UserError(f"{name}: every value is NaN")
@@ -415,20 +419,6 @@ def bin_centre_directions() -> tuple[np.ndarray, np.ndarray]:
     wo[..., 1] = -wi[..., 1]
     wo[..., 2] = two_cos_d * cos_h - wi[..., 2]
     return wi.reshape(-1, 3), wo.reshape(-1, 3)
-
-
-# ---------------------------------------------------------------- lookup in numpy
-
-
-def lookup_nearest(data: MerlData, wi, wo) -> np.ndarray:
-    """The table's f (N, 3) at direction pairs, nearest bin, 0 where the bin is invalid
-    or either direction is below the horizon (the ``merl`` plugin's ``interpolation="nearest"``)."""
-    wi, wo = np.asarray(wi, dtype=np.float64), np.asarray(wo, dtype=np.float64)
-    theta_h, _, theta_d, phi_d = half_diff_from_directions(wi, wo)
-    index = merl_index(theta_h, theta_d, phi_d)
-    f = data.table().reshape(-1, 3)[index].astype(np.float64)
-    above = (wi[:, 2] > 0) & (wo[:, 2] > 0)
-    return np.where(above[:, None], f, 0.0)
 
 
 # ---------------------------------------------------------------- tables from Mitsuba BSDFs
