@@ -213,9 +213,10 @@ def _why_unwritable(folder: Path, error: OSError) -> str:
     if error.errno in (errno.ENOTDIR, errno.EEXIST):
         blocker = next((p for p in [folder, *folder.parents] if p.exists() and not p.is_dir()), None)
         return f"{str(blocker)!r} is a file, not a folder" if blocker else (error.strerror or str(error))
-    if error.errno == errno.ENOENT and folder.is_dir():
+    existing = next((p for p in [folder, *folder.parents] if p.exists()), None)
+    if error.errno == errno.ENOENT and existing is not None and existing.is_dir():
         try:
-            fs = os.statvfs(folder)
+            fs = os.statvfs(existing)
             if fs.f_flag & os.ST_RDONLY:
                 return "read-only file system"
         except OSError:

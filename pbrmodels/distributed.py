@@ -49,6 +49,11 @@ THREADS_ENV = "PBRMODELS_DRJIT_THREADS"
 _ADDRESS = re.compile(r"^(?:(?:tcp|tls|inproc|ucx|ws|wss)://)?[\w.\-\[\]:]+(?::\d+)?$")
 
 
+def max_local_workers() -> int:
+    """The most ``--workers`` a local cluster may start: four per core, at least 8."""
+    return max(8, 4 * (os.cpu_count() or 1))
+
+
 def check_options(workers: int | None, scheduler: str | None) -> None:
     """:class:`UserError` for ``--workers`` with ``--scheduler``, a worker
     count below 1 or a malformed scheduler address."""
@@ -56,6 +61,9 @@ def check_options(workers: int | None, scheduler: str | None) -> None:
         raise UserError("--workers starts a local cluster and --scheduler uses an existing one: give one of them")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise UserError(f"--workers must be a positive number of worker processes, got {workers}")
+    if workers is not None and workers > max_local_workers():
+        raise UserError(f"--workers {workers} is more local worker processes than this machine can run "
+                        f"({os.cpu_count()} cores; at most {max_local_workers()}): use --scheduler for a larger cluster")
     if scheduler is not None and (not isinstance(scheduler, str) or not _ADDRESS.match(scheduler.strip())):
         raise UserError(f"--scheduler expects a Dask scheduler address such as tcp://host:8786, got {scheduler!r}")
 

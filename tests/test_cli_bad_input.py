@@ -149,6 +149,17 @@ def _table():
                                "--fit-fresnel", "F0"], "torrance_sparrow only"),
         ("fit-proc", ["fit", "phong", "--reference", '{"type": "diffuse"}', "--out", "/proc/f.json"],
          "cannot write"),
+        # ---- validate
+        ("validate-json", ["validate", "{nope"], "not valid JSON"),
+        ("validate-unknown-plugin", ["validate", "nosuch"], 'unknown plugin "nosuch"'),
+        ("validate-plugin-error", ["validate", '{"type": "phong", "n": -1}'], "phong: parameter 'n' = -1.0"),
+        ("validate-variant", ["validate", "diffuse", "--variant", "cuda_nope"], "cuda_nope"),
+        ("validate-proc", ["validate", "diffuse", "--out", "/proc/v"], "virtual file system"),
+        # ---- convergence and distribution options
+        ("render-max-spp-absurd", ["render", "cornell_box", "--target-error", "0.01", "--max-spp", huge], "spp"),
+        ("render-target-error", ["render", "cornell_box", "--target-error", "2"], "--target-error"),
+        ("render-workers-absurd", ["render", "cornell_box", "--workers", str(10**9)], "--workers"),
+        ("sweep-workers-zero", ["fit-sweep", "--config", "quick", "--out", "s", "--workers", "0"], "--workers"),
         # ---- fit-sweep
         ("sweep-missing", ["fit-sweep", "--config", "nope.json", "--out", "s"], "nope"),
         ("sweep-malformed", ["fit-sweep", "--config", "{sweep_malformed.json}", "--out", "s"], "malformed JSON"),
@@ -195,7 +206,7 @@ def test_bad_input_one_line_exit_2_nothing_left(argv, words, files, tmp_path, ca
 def test_covers_every_command():
     """The table has bad inputs for every command the CLI lists."""
     commands = {argv[0] for _, argv, _ in TABLE if argv}
-    assert set(cli.COMMANDS) <= commands | {"validate"}, set(cli.COMMANDS) - commands
+    assert set(cli.COMMANDS) <= commands, set(cli.COMMANDS) - commands
 
 
 def test_llvm_version_error_is_one_line(tmp_path, capsys, monkeypatch):

@@ -67,8 +67,10 @@ def _load(bsdf_dict: dict):
     try:
         bsdf = mi.load_dict(dict(bsdf_dict))
     except Exception as error:  # Mitsuba raises RuntimeError; Python plugins may raise anything
-        first = str(error).strip().splitlines()
-        raise UserError(f"cannot load BSDF {bsdf_dict.get('type')!r}: {first[-1] if first else error}") from None
+        from pbrmodels.render import mitsuba_message
+
+        message = mitsuba_message(error).removeprefix("node 'root': ")
+        raise UserError(f"cannot load BSDF {bsdf_dict.get('type')!r}: {message}") from None
     if not isinstance(bsdf, mi.BSDF):
         raise UserError(f"{bsdf_dict['type']!r} is not a BSDF plugin (load_dict gave {type(bsdf).__name__})")
     return bsdf
