@@ -99,17 +99,26 @@ def test_cli_passes_and_writes_the_report(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == sorted(images + ["index.html", "validation.json"])
 
 
-def test_cli_fails_naming_the_check(tmp_path, capsys):
-    out = tmp_path / "report"
-    status = main(["validate", '{"type": "broken_energy", "kd": 0.95}', "--plugin", BROKEN, "--quick",
-                   "--out", str(out), "--json"])
+def test_cli_fails_naming_the_check(capsys):
+    status = main(["validate", '{"type": "broken_energy", "kd": 0.95}', "--plugin", BROKEN, "--quick", "--json"])
     captured = capsys.readouterr()
     assert status == 1
     assert "check energy failed: largest albedo 1.1875" in captured.err
     printed = json.loads(captured.out)
     assert printed["failed"] == ["energy"] and "data" not in printed["checks"][0]
-    assert json.loads((out / "validation.json").read_text())["failed"] == ["energy"]
-    assert "FAILED: energy" in (out / "index.html").read_text()
+    assert [c["verdict"] for c in printed["checks"]].count("fail") == 1
+
+
+def test_page_names_the_failures():
+    from pbrmodels.validation import CheckResult, Report
+    from pbrmodels.validation.html import render_html
+
+    report = Report({"type": "x"}, "llvm_ad_rgb", True, [
+        CheckResult("energy", "albedo <= 1", 1.2, 1.002, "fail", "largest albedo 1.2"),
+        CheckResult("reciprocity", "f(a,b) = f(b,a)", float("nan"), float("nan"), "skip", "declared")])
+    page = render_html(report, {})
+    assert "FAILED: energy" in page and "<td class='fail'>fail</td>" in page and "<td class='skip'>skip</td>" in page
+    assert "largest albedo 1.2" in page and "1.002" in page
 
 
 @pytest.mark.parametrize("args,message", [

@@ -67,7 +67,7 @@ def plot_albedo(report: Report, path: Path) -> str | None:
     ax.set_title("Directional albedo: the points must sit on the lines, below ρ = 1")
     ax.legend(fontsize=7, loc="lower left", ncol=2)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.12, top=0.92)
     return _save(fig, path)
 
 
@@ -106,7 +106,10 @@ def plot_chi2(check, path: Path) -> str | None:
     fig.suptitle(f"{check.name}: p = {p:.3g} ({verdict}); left and middle must look alike, right must be noise of "
                  "about ±3",
                  fontsize=10)
-    fig.tight_layout()
+    # fixed margins: tight_layout costs most of a second a figure on a busy machine
+    rows = len(windows)
+    fig.subplots_adjust(left=0.06, right=0.95, bottom=0.14 / rows, top=1 - 0.19 / rows, wspace=0.35,
+                        hspace=0.45)
     return _save(fig, path)
 
 
@@ -135,8 +138,10 @@ def plot_lobes(report: Report, path: Path) -> str | None:
         peak = float(value.max()) if value.max() > 0 else 1.0
         ax.plot(theta_o, value / peak, color="k", lw=1.5, label="f·cos θo (mean of channels)")
         pdf = np.where(np.isfinite(lobe["pdf"]), lobe["pdf"], 0.0)
-        if np.max(pdf) > 0:
-            ax.plot(theta_o, pdf / np.max(pdf), color="tab:orange", lw=1, ls="--", label="pdf")
+        rho = float(np.mean(lobe.get("albedo", [1.0])))
+        if np.max(pdf) > 0 and np.isfinite(rho):
+            ax.plot(theta_o, np.minimum(pdf * rho / peak, 3.0), color="tab:orange", lw=1, ls="--",
+                    label="pdf × albedo (on f·cos θo for a sampler proportional to it)")
         wi = math.radians(lobe["theta_i"])
         ax.annotate("", xy=(wi, 1.0), xytext=(0, 0), arrowprops=dict(arrowstyle="<-", color="tab:blue"))
         ax.plot([-wi], [1.0], "x", color="tab:blue")
@@ -144,13 +149,14 @@ def plot_lobes(report: Report, path: Path) -> str | None:
             ax.set_thetamin(-90)
             ax.set_thetamax(90)
         ax.set_rticks([0.5, 1.0])
+        ax.set_rlim(0, max(1.05, float(min(3.0, np.max(pdf) * rho / peak)) * 1.05) if np.isfinite(rho) else 1.05)
         ax.set_yticklabels([])
         ax.set_title(f"θi = {lobe['theta_i']:g}° (peak f·cos θo = {peak:.3g})", fontsize=10)
     handles, labels = fig.axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
-    fig.suptitle("Lobe in the plane of incidence (arrow: wi, ×: mirror direction; each normalised to its peak)",
+    fig.suptitle("Lobe in the plane of incidence (arrow: wi, ×: mirror direction; normalised to the peak of f·cos θo)",
                  fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.subplots_adjust(left=0.03, right=0.97, bottom=0.12, top=0.8, wspace=0.25)
     return _save(fig, path)
 
 
@@ -200,8 +206,10 @@ def render_html(report: Report, images: dict) -> str:
                   f"<img src='{images['albedo']}' alt='albedo curves'>"]
     if images.get("lobes"):
         parts += ["<h2>The lobe in the plane of incidence</h2>",
-                  "<p>f·cos θo (black) and the pdf (orange, dashed) for wo in the plane of incidence, the "
-                  "normal pointing up. A good sampler's pdf follows the lobe's shape.</p>",
+                  "<p>f·cos θo (black) and the pdf times the albedo (orange, dashed) for wo in the plane of "
+                  "incidence, the normal pointing up. A sampler exactly proportional to the lobe draws the "
+                  "orange curve on the black one; a good one follows its shape; a pdf off by a factor "
+                  "stands apart from it.</p>",
                   f"<img src='{images['lobes']}' alt='polar plots of the lobe'>"]
     chi2_images = images.get("chi2", [])
     if chi2_images:

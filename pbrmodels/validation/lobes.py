@@ -19,7 +19,9 @@ def plane_of_incidence(bsdf, theta_deg: float, count: int = 721, ctx=None) -> di
     Returns
     -------
     dict
-        ``theta_o`` (degrees), ``value`` (count, channels), ``pdf`` (count,).
+        ``theta_o`` (degrees), ``value`` (count, channels), ``pdf`` (count,)
+        and ``albedo`` (channels,): a sampler that is exactly proportional to
+        the lobe has pdf · mean(albedo) = mean(f·cos θo).
     """
     ctx = ctx or evaluate.validation_context(bsdf)
     top = 180.0 if evaluate.has_transmission(bsdf) else 90.0
@@ -28,5 +30,8 @@ def plane_of_incidence(bsdf, theta_deg: float, count: int = 721, ctx=None) -> di
     wo = np.stack([np.sin(t), np.zeros_like(t), np.cos(t)], 1).astype(np.float32)
     wi = np.broadcast_to(evaluate.incident(theta_deg), wo.shape)
     value, pdf = evaluate.eval_pdf(bsdf, wi, wo, ctx)
+    from pbrmodels.validation.albedo import QUICK_GRID, albedo_quadrature
+
+    albedo = albedo_quadrature(bsdf, evaluate.incident(theta_deg), QUICK_GRID, ctx)
     return {"theta_i": theta_deg, "theta_o": theta_o, "value": value, "pdf": pdf,
-            "mirror": -theta_deg if math.isfinite(theta_deg) else 0.0}
+            "albedo": albedo, "mirror": -theta_deg if math.isfinite(theta_deg) else 0.0}
