@@ -373,10 +373,10 @@ def measured_error(got, want, wi):
 
 @pytest.mark.parametrize("name,theta_deg", [("conductor", 0.0), ("conductor", 80.0), ("plastic", 45.0)])
 def test05_chi2(llvm, merl_files, name, theta_deg):
-    from pbrmodels.validation import chi2_test
+    from pbrmodels.validation import check_chi2
 
-    test, passed, _ = chi2_test(merl(merl_files[name][0]), theta_deg)
-    assert passed, test.messages
+    result = check_chi2(merl(merl_files[name][0]), theta_deg)
+    assert result.passed, result.message
 
 
 @pytest.mark.parametrize("name", ["conductor", "plastic"])
