@@ -150,3 +150,13 @@ def test_cli_reads_a_json_file(tmp_path, capsys):
     path.write_text('{"type": "phong", "kd": [0.2, 0.3], "n": 5}')  # kd with two channels
     assert main(["validate", f"@{path}"]) == 2
     assert "cannot load BSDF 'phong'" in capsys.readouterr().err
+
+
+def test_library_bad_input_raises_user_error_and_leaves_no_folder(tmp_path):
+    from pbrmodels.errors import UserError
+
+    with pytest.raises(UserError, match=r"cannot load BSDF 'nosuchplugin'"):
+        validate({"type": "nosuchplugin"}, out=tmp_path / "a" / "b")
+    assert not (tmp_path / "a").exists()
+    with pytest.raises(UserError, match=r"load_dict dictionary with a 'type'"):
+        validate(["diffuse"])

@@ -127,10 +127,6 @@ class Report:
                 return check
         raise KeyError(name)
 
-    def family(self, prefix: str) -> list:
-        """The checks whose name is ``prefix`` or starts with ``prefix + "["``."""
-        return [c for c in self.checks if c.name == prefix or c.name.startswith(prefix + "[")]
-
     def summary(self) -> str:
         """A plain-text table, one check per line, then the overall verdict."""
         width = max([len(c.name) for c in self.checks] + [5])

@@ -154,18 +154,19 @@ def validate(bsdf_dict: dict, *, variant: str = DEFAULT_VARIANT, quick: bool = F
     if variant.startswith("scalar"):
         raise UserError(f"validate runs in a JIT variant (llvm_* or cuda_*), not {variant!r}; "
                         f"{variants.counterpart(variant)} checks the scalar path against it")
-    if out is not None:
-        from pbrmodels.atomic import ensure_writable
+    from pbrmodels.atomic import ensure_writable, transaction
 
-        ensure_writable(out, directory=True)
-    activate = PluginLoader(plugin)
-    activate(variant)
-    with evaluate.reusing_loads():
-        report = _run_checks(bsdf_dict, variant, quick, activate)
-    if out is not None:
-        from pbrmodels.validation.html import write_report
+    with transaction():  # a run that fails (bad input, an interruption) leaves no folder or file behind
+        if out is not None:
+            ensure_writable(out, directory=True)  # before the checks: fail early
+        activate = PluginLoader(plugin)
+        activate(variant)
+        with evaluate.reusing_loads():
+            report = _run_checks(bsdf_dict, variant, quick, activate)
+        if out is not None:
+            from pbrmodels.validation.html import write_report
 
-        write_report(report, out)
+            write_report(report, out)
     return report
 
 
