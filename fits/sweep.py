@@ -19,8 +19,18 @@ of its lists (in the order written). ``models`` defaults to all four,
 ``loss`` to ``"ngan"``; ``max_theta_deg``, ``conserve_energy`` and
 ``fit_fresnel`` are passed on to :func:`~pbrmodels.fits.fitting.fit_references`.
 
+Measured materials: a ``merl`` entry's ``filename`` may be a list of MERL
+files or a glob pattern (``"merl/*.binary"``), relative to the config
+file's folder; every file is one reference, named in the tables by its
+file name without ``.binary``. ``sample_set`` (``"default"`` or
+``"measured"``) picks the fits' sample set; it defaults to the MERL tables'
+own bins for a sweep of MERL files only (:func:`~pbrmodels.fits.fitting.fit_references`).
+
 :func:`run_sweep` writes ``fits.csv`` and ``fits.json`` (one row per
-reference × model) and the plots of :func:`~pbrmodels.fits.plots.plot_sweep`.
+reference × model) and the plots of :func:`~pbrmodels.fits.plots.plot_sweep`;
+with MERL files also ``materials.csv``, the table of every model's error
+against every material (Ngan, Durand and Matusik 2005), and its plot
+``error_by_material.png`` (:func:`~pbrmodels.fits.plots.plot_material_errors`).
 """
 
 from __future__ import annotations
@@ -38,7 +48,7 @@ from pbrmodels.fits.fitting import FitWarning, check_model, fit_references
 from pbrmodels.fits.models import MODEL_NAMES
 from pbrmodels.fits.reference import check_reference
 
-_OPTIONS = ("max_theta_deg", "conserve_energy", "fit_fresnel", "variant")
+_OPTIONS = ("max_theta_deg", "conserve_energy", "fit_fresnel", "variant", "sample_set")
 CSV_COLUMNS = ("type", "material", "distribution", "alpha", "model", "loss_function", "loss",
                "kd_r", "kd_g", "kd_b", "ks_r", "ks_g", "ks_b", "n", "m", "fresnel",
                "rms_r", "rms_g", "rms_b", "rms_fitted", "max_fitted", "converged", "steps", "seconds",
@@ -75,7 +85,25 @@ def load_config(path) -> dict:
         raise UserError(f"cannot read sweep config {str(path)!r}: {error.strerror or error}") from None
     except json.JSONDecodeError as error:
         raise UserError(f"{path}: malformed JSON ({error.msg} at line {error.lineno} column {error.colno})") from None
-    return check_config(config, str(path))
+    return check_config(resolve_merl_paths(config, path.parent), str(path))
+
+
+def resolve_merl_paths(config, folder: Path):
+    """``config`` with the relative ``filename`` patterns of its ``merl``
+    entries made absolute against ``folder`` (the config file's)."""
+    if not isinstance(config, dict) or not isinstance(config.get("references"), list):
+        return config
+
+    def absolute(name):
+        return name if not isinstance(name, str) or Path(name).is_absolute() else str(folder / name)
+
+    entries = []
+    for entry in config["references"]:
+        if isinstance(entry, dict) and entry.get("type") == "merl" and "filename" in entry:
+            names = entry["filename"]
+            entry = dict(entry, filename=[absolute(n) for n in names] if isinstance(names, list) else absolute(names))
+        entries.append(entry)
+    return dict(config, references=entries)
 
 
 def check_config(config, source: str = "sweep config") -> dict:
@@ -96,12 +124,32 @@ def check_config(config, source: str = "sweep config") -> dict:
     return config
 
 
+def _merl_files(pattern) -> list:
+    """A ``merl`` entry's filename(s) with glob patterns expanded (sorted)."""
+    import glob
+
+    names = pattern if isinstance(pattern, list) else [pattern]
+    out = []
+    for name in names:
+        if isinstance(name, str) and glob.has_magic(name):
+            matches = sorted(glob.glob(name))
+            if not matches:
+                raise UserError(f"sweep config: MERL pattern {name!r} matches no file")
+            out += matches
+        else:
+            out.append(name)
+    return out
+
+
 def expand_references(entries: list) -> list[dict]:
-    """Every top-level list of an entry is a grid axis (Cartesian product)."""
+    """Every top-level list of an entry is a grid axis (Cartesian product);
+    a ``merl`` entry's glob pattern is expanded into one axis value per file."""
     out = []
     for entry in entries:
         if not isinstance(entry, dict):
             raise UserError(f"sweep reference must be a JSON object, got {entry!r}")
+        if entry.get("type") == "merl" and "filename" in entry:
+            entry = dict(entry, filename=_merl_files(entry["filename"]))
         axes = [k for k, v in entry.items() if isinstance(v, list)]
         for values in itertools.product(*(entry[k] for k in axes)):
             out.append({**entry, **dict(zip(axes, values))})
@@ -115,7 +163,7 @@ def row_of(result: dict) -> dict:
     rms_fit = result["relative_error_fitted"]["rms"]
     max_fit = result["relative_error_fitted"]["max"]
     return {
-        "type": ref["type"], "material": ref.get("material", ""), "distribution": ref.get("distribution", ""),
+        "type": ref["type"], "material": material_name(ref), "distribution": ref.get("distribution", ""),
         "alpha": ref.get("alpha"), "model": result["model"], "loss_function": result["loss_function"],
         "loss": result["loss"], "kd_r": kd[0], "kd_g": kd[1], "kd_b": kd[2],
         "ks_r": ks[0], "ks_g": ks[1], "ks_b": ks[2], "n": p.get("n"), "m": p.get("m"),
@@ -124,6 +172,15 @@ def row_of(result: dict) -> dict:
         "rms_fitted": sum(rms_fit) / 3, "max_fitted": max(max_fit), "converged": result["converged"],
         "steps": result["steps"], "seconds": result["seconds"], "reference": json.dumps(ref),
     }
+
+
+def material_name(reference: dict) -> str:
+    """The table's name of a reference's material: a conductor preset, or a
+    MERL file's name without ``.binary``."""
+    if reference.get("type") == "merl":
+        name = Path(str(reference.get("filename", ""))).name
+        return name[: -len(".binary")] if name.endswith(".binary") else name
+    return reference.get("material", "")
 
 
 #: References per task when a sweep runs on Dask (:mod:`pbrmodels.distributed`).
@@ -135,10 +192,7 @@ def fit_chunk(task: tuple) -> list[dict]:
     → the results of :func:`~pbrmodels.fits.fitting.fit_references`."""
     import warnings
 
-    from pbrmodels.fits.cache import enable_jax_compilation_cache
-
-    model, references, loss, options = task
-    enable_jax_compilation_cache()
+    model, references, loss, options = task  # no on-disk JAX caches here: the CLI's choice, not the library's
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FitWarning)
         return fit_references(model, references, loss=loss, **options)
@@ -185,6 +239,13 @@ def run_sweep(config: dict, folder, *, progress: bool = True, executor=None,
              "not_converged": [i for i, r in enumerate(results) if not r["converged"]],
              "plots": ["n_vs_alpha.png", "m_vs_alpha.png", "error_vs_alpha.png"],
              "fits": [{k: v for k, v in r.items() if k != "versions"} for r in results]}
+    measured_rows = [row for row in rows if row["type"] == "merl"]
+    if measured_rows:
+        materials, models, errors = material_table(measured_rows)
+        table["plots"].append("error_by_material.png")
+        table["materials"] = {"models": models, "error": "relative RMS error of f cos θo, θ < max_theta_deg",
+                              "rows": [{"material": m, **{model: errors.get((m, model)) for model in models}}
+                                       for m in materials]}
     with atomic_path(folder / "fits.json") as tmp:
         Path(tmp).write_text(json.dumps(table, indent=1) + "\n")
     buffer = io.StringIO()
@@ -195,7 +256,40 @@ def run_sweep(config: dict, folder, *, progress: bool = True, executor=None,
     with atomic_path(folder / "fits.csv") as tmp:
         Path(tmp).write_text(buffer.getvalue())
     plot_sweep(rows, folder)
+    if measured_rows:
+        write_material_table(measured_rows, folder)
     return table
+
+
+def material_table(rows: list[dict]) -> tuple[list[str], list[str], dict]:
+    """Every model's error against every material (Ngan et al. 2005, table
+    1): (materials, models, {(material, model): relative RMS error of
+    f cos θo over the directions the loss saw, mean over R, G, B}).
+    Materials are sorted by their error averaged over the models, best
+    fitted first; models keep the sweep's order."""
+    models = list(dict.fromkeys(row["model"] for row in rows))
+    errors = {(row["material"], row["model"]): row["rms_fitted"] for row in rows}
+    materials = sorted({row["material"] for row in rows},
+                       key=lambda m: (sum(errors.get((m, model), float("inf")) for model in models), m))
+    return materials, models, errors
+
+
+def write_material_table(rows: list[dict], folder) -> list[str]:
+    """``materials.csv`` (one row per material, one column per model) and
+    ``error_by_material.png`` in ``folder``; returns their names."""
+    from pbrmodels.atomic import atomic_path
+    from pbrmodels.fits.plots import plot_material_errors
+
+    materials, models, errors = material_table(rows)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["material", *models])
+    for material in materials:
+        writer.writerow([material, *(_csv_value(errors.get((material, m))) for m in models)])
+    with atomic_path(Path(folder) / "materials.csv") as tmp:
+        Path(tmp).write_text(buffer.getvalue())
+    plot_material_errors(rows, Path(folder) / "error_by_material.png")
+    return ["materials.csv", "error_by_material.png"]
 
 
 def _model_options(model: str, options: dict) -> dict:

@@ -51,7 +51,7 @@ from pbrmodels.limits import check_render
 #: Samples (pixels × spp) per rendering pass; larger renders are split and show progress.
 PASS_SAMPLES = 1 << 22
 
-__all__ = ["render_scene", "render_converged", "Converged", "PassRenderer", "load_scene", "load_integrator",
+__all__ = ["render_scene", "render_converged", "Converged", "PassRenderer", "SceneRecipe", "load_scene", "load_integrator",
            "split_layers", "channel_names", "mitsuba_message", "pass_seed"]
 
 _LOCATION = re.compile(r"\[[\w.]+:\d+\]\s*")
@@ -207,8 +207,8 @@ def _aov_count(integrator) -> int:
     return len(integrator.aov_names()) if integrator is not None else 0
 
 
-def _prepare(scene, variant, integrator, parameters):
-    """(mi.Scene, mi.Integrator): the variant set, the scene loaded, the integrator built."""
+def _use_variant(variant: str | None) -> None:
+    """Set ``variant`` (plugins registered) unless active; :class:`UserError` if none is active at all."""
     import mitsuba as mi
 
     import pbrmodels
@@ -220,6 +220,15 @@ def _prepare(scene, variant, integrator, parameters):
             raise UserError(str(error)) from None
     elif mi.variant() is None:
         raise UserError("no Mitsuba variant is active; pass variant=")
+
+
+def _prepare(scene, variant, integrator, parameters):
+    """(mi.Scene, mi.Integrator): the variant set, the scene loaded, the integrator built."""
+    import mitsuba as mi
+
+    _use_variant(variant)
+    if isinstance(scene, SceneRecipe):
+        scene = scene.build()
     if isinstance(scene, dict):
         try:
             scene = mi.load_dict(scene)
@@ -266,6 +275,31 @@ class Converged:
         return {} if self.stderr is None else {STDERR_LAYER: self.stderr[..., :3]}
 
 
+@dataclass(frozen=True)
+class SceneRecipe:
+    """A ``load_dict`` scene built where it is rendered: ``function``
+    (``"module:name"``) called with the JSON ``arguments``. Scenes holding
+    Mitsuba objects (transforms) cannot be pickled; their recipe can, so a
+    built-in scene such as :func:`pbrmodels.scenes.material_preview` reaches
+    Dask workers this way."""
+
+    function: str
+    arguments: str = "{}"
+
+    @classmethod
+    def of(cls, function, **arguments) -> "SceneRecipe":
+        import json
+
+        return cls(f"{function.__module__}:{function.__qualname__}", json.dumps(arguments, sort_keys=True))
+
+    def build(self) -> dict:
+        import importlib
+        import json
+
+        module, _, name = self.function.partition(":")
+        return getattr(importlib.import_module(module), name)(**json.loads(self.arguments))
+
+
 #: Loaded (scene, integrator) pairs of this process, by what they were loaded from (a worker's cache).
 _LOADED: OrderedDict = OrderedDict()
 _LOADED_MAX = 4
@@ -304,7 +338,8 @@ class PassRenderer:
 
         if mi.variant() != self.variant:
             pbrmodels.set_variant(self.variant)
-        source = self.scene.digest if isinstance(self.scene, SceneFiles) else json.dumps(self.scene, default=repr)
+        source = (self.scene.digest if isinstance(self.scene, SceneFiles) else
+                  self.scene if isinstance(self.scene, SceneRecipe) else json.dumps(self.scene, default=repr))
         key = (source, self.parameters, json.dumps(self.integrator), self.aovs, self.variant)
         if key not in _LOADED:
             scene = self.scene.materialize() if isinstance(self.scene, SceneFiles) else self.scene
@@ -327,9 +362,10 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
 
     Parameters
     ----------
-    scene : str, os.PathLike, dict or mitsuba.Scene
+    scene : str, os.PathLike, dict, SceneRecipe or mitsuba.Scene
         An XML file (``parameters`` fill its ``$name`` defaults), a
-        ``load_dict`` dictionary or a loaded scene (in-process only).
+        ``load_dict`` dictionary, a :class:`SceneRecipe` or a loaded scene
+        (in-process only).
     spp : int, optional
         Without ``target_error``: the samples per pixel (default: the
         scene's), at most ``max_spp``. With it: the spp limit when
@@ -387,10 +423,11 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     if executor.distributed:
         if isinstance(scene, (str, os.PathLike)):
             source = scene_files(scene, parameters)
-        elif isinstance(scene, dict):
+        elif isinstance(scene, (dict, SceneRecipe)):
             source = scene
         else:
-            raise UserError("a distributed render needs the scene as an XML file or a load_dict dictionary")
+            raise UserError("a distributed render needs the scene as an XML file, a load_dict dictionary "
+                            "or a SceneRecipe")
         if integrator is not None and not isinstance(integrator, (str, dict)):
             raise UserError("a distributed render needs the integrator as a plugin name or a dictionary")
         task = PassRenderer(source, tuple(sorted((str(k), str(v)) for k, v in parameters.items())),
