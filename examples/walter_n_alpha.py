@@ -1,10 +1,11 @@
 """Claim: a Blinn-Phong lobe fitted to a Beckmann microfacet reference of
 roughness α has the exponent of Walter et al. (2007), n ≈ 2/α² − 2.
 
-Walter's mapping makes the two distributions agree at the peak (the
-curvature of cos^n θh equals that of exp(−tan²θh/α²) at θh = 0). The
-reference is Mitsuba's ``roughdielectric`` (its reflection lobe: a weak,
-nearly colourless Fresnel term, so the lobe shape decides the fit).
+Walter's mapping makes the two normalized distributions equal at the
+peak: (n + 2)/(2π) for the Phong-type D, 1/(π α²) for Beckmann's, at
+θh = 0. The reference is Mitsuba's ``roughdielectric`` (its reflection
+lobe: a weak, nearly colourless Fresnel term, so the lobe shape decides
+the fit).
 
     python examples/walter_n_alpha.py                      # α = 0.1, 0.2, 0.3
     python examples/walter_n_alpha.py --alpha 0.05 0.1 0.2 0.3 0.5 --tolerance 0.2
@@ -19,7 +20,7 @@ import pbrmodels
 
 
 def walter_n(alpha: float) -> float:
-    """Walter et al. (2007), eq. 34 inverted: the Phong-type exponent of Beckmann α."""
+    """Walter et al. (2007): the Phong-type exponent that matches Beckmann α at the peak."""
     return 2.0 / alpha**2 - 2.0
 
 
