@@ -160,3 +160,14 @@ def test_library_bad_input_raises_user_error_and_leaves_no_folder(tmp_path):
     assert not (tmp_path / "a").exists()
     with pytest.raises(UserError, match=r"load_dict dictionary with a 'type'"):
         validate(["diffuse"])
+
+
+def test_plugin_file_that_registers_at_import(tmp_path):
+    """A --plugin file without register(): its top level runs again after each variant switch
+    (else the scalar check could not load the BSDF in scalar_rgb)."""
+    plugin = tmp_path / "my_broken.py"
+    plugin.write_text(f"import sys\nsys.path.insert(0, {str(Path(BROKEN).parent)!r})\n"
+                      "import broken_bsdfs\nbroken_bsdfs.register()\n")
+    report = validate({"type": "broken_nonreciprocal", "kd": 0.5}, quick=True, plugin=str(plugin))
+    assert {c.name for c in report.failures} == {"reciprocity"}
+    assert report["scalar_vs_jit"].verdict == "pass"

@@ -10,7 +10,6 @@ import time
 import traceback
 from pathlib import Path
 
-
 from pbrmodels.errors import UserError
 from pbrmodels.validation import albedo, chi2, consistency, evaluate, gradients, lobes, reciprocity, robustness, variants
 from pbrmodels.validation.result import CheckResult, Report
@@ -50,8 +49,11 @@ class PluginLoader:
         try:
             if self.module is None:
                 self.module = _import(self.plugin)  # its top-level code may register
-            elif not hasattr(self.module, "register"):
-                self.module = importlib.reload(self.module)  # registers again, for this variant
+            elif not hasattr(self.module, "register"):  # run its top level again, for this variant
+                if getattr(self.module, "__file__", None) and self.plugin.endswith(".py"):
+                    self.module.__spec__.loader.exec_module(self.module)
+                else:
+                    self.module = importlib.reload(self.module)
             if hasattr(self.module, "register"):
                 self.module.register()
         except UserError:
