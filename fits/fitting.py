@@ -22,7 +22,7 @@ from pbrmodels.fits.directions import DirectionSet, default_directions
 from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import MODEL_NAMES, FitModel
 from pbrmodels.fits.directions import sample_set as named_sample_set
-from pbrmodels.fits.reference import (DEFAULT_VARIANT, check_reference, is_merl, reference_fresnel,
+from pbrmodels.fits.reference import (DEFAULT_VARIANT, check_reference, is_merl, load_bsdf, reference_fresnel,
                                       sample_reference, sampling_variant)
 from pbrmodels.fits.solve import MAX_THETA_DEG, solve
 
@@ -32,6 +32,20 @@ FIT_FRESNEL = ("F0", "eta")
 
 class FitWarning(UserWarning):
     """A fit that did not converge."""
+
+
+def check_has_lobe(bsdf, reference: dict) -> None:
+    """:class:`UserError` for a reference without a diffuse or glossy
+    reflection lobe (``dielectric``, ``conductor``, ``null``, a pure
+    transmitter): its reflection is a Dirac delta, which no empirical lobe
+    can be fitted to by sampling ``eval``. ``bsdf`` is the loaded reference."""
+    import mitsuba as mi
+
+    lobes = int(mi.BSDFFlags.GlossyReflection) | int(mi.BSDFFlags.DiffuseReflection)
+    if not int(bsdf.flags()) & lobes:
+        raise UserError(f"reference {reference.get('type')!r} has no glossy lobe to fit (its reflection, if any, "
+                        "is a perfect mirror): use a rough BSDF such as roughconductor, roughdielectric "
+                        "or roughplastic")
 
 
 def check_model(model: str) -> str:
@@ -150,6 +164,8 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
     sampled, groups = [], {}
     for index, reference in enumerate(references):
         start = time.perf_counter()
+        if not is_merl(reference):  # a delta BSDF (dielectric, conductor, null): one line, not a reshape error
+            check_has_lobe(load_bsdf(reference, variant), reference)
         rho = sample_reference(reference, directions, variant)
         fresnel = reference_fresnel(reference, variant) if model == "torrance_sparrow" else None
         if not np.any(np.all(np.isfinite(rho), axis=1) & shared_inside(directions, max_theta_deg)):

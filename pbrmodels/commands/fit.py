@@ -76,22 +76,6 @@ def add_arguments(parser):
     image.add_argument("--seed", type=int, metavar="SEED", help="seed of the renders' seeds (0)")
 
 
-def check_has_lobe(bsdf, reference: dict) -> None:
-    """:class:`UserError` for a reference without a diffuse or glossy
-    reflection lobe (``dielectric``, ``conductor``, ``null``, a pure
-    transmitter): its reflection is a Dirac delta, which no empirical lobe
-    can be fitted to by sampling ``eval``."""
-    import mitsuba as mi
-
-    from pbrmodels.errors import UserError
-
-    lobes = int(mi.BSDFFlags.GlossyReflection) | int(mi.BSDFFlags.DiffuseReflection)
-    if not int(bsdf.flags()) & lobes:
-        raise UserError(f"reference {reference.get('type')!r} has no glossy lobe to fit (its reflection, if any, "
-                        "is a perfect mirror): use a rough BSDF such as roughconductor, roughdielectric "
-                        "or roughplastic")
-
-
 def run(args) -> int:
     import warnings
     from pathlib import Path
@@ -100,7 +84,7 @@ def run(args) -> int:
     from pbrmodels import limits
     from pbrmodels.atomic import atomic_path, ensure_writable
     from pbrmodels.errors import UserError
-    from pbrmodels.fits.fitting import FitWarning, check_model, fit
+    from pbrmodels.fits.fitting import FitWarning, check_has_lobe, check_model, fit
     from pbrmodels.fits.reference import is_merl, load_bsdf, merl_data, parse_reference
 
     # -- everything a user can get wrong, before any work ---------------------
