@@ -61,6 +61,11 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=3, help="alternating timed rounds (medians reported)")
     parser.add_argument("--noop-tasks", type=int, default=200)
     parser.add_argument("--estimate", action="store_true", help="estimate the final report on 1, 8, 64 machines")
+    parser.add_argument("--errors-from", metavar="REPORT.json",
+                        help="with --estimate: a preview report's report.json, whose measured errors also "
+                             "predict the spp each target needs")
+    parser.add_argument("--estimate-only", action="store_true",
+                        help="skip the timing rounds (overhead 0.1 s per task and 8 s start-up assumed)")
     args = parser.parse_args(argv)
 
     import drjit as dr
@@ -70,6 +75,9 @@ def main(argv=None) -> int:
     from pbrmodels.scene_library import DATA_SCENES
 
     pbrmodels.set_variant("llvm_ad_rgb")
+    if args.estimate_only:
+        estimate(0.1, 8.0, preview_report=args.errors_from)
+        return 0
     cores = dr.thread_count()
     scene = DATA_SCENES / "cornell_box.xml"
     parameters = {"resx": args.resolution[0], "resy": args.resolution[1]}
@@ -118,14 +126,20 @@ def main(argv=None) -> int:
           "first pass: scene load and kernel compilation, in the warm-up)")
     print("every distributed image equals the in-process one pixel for pixel")
     if args.estimate:
-        estimate(max(noop, overhead, 0.0), startup[1])
+        estimate(max(noop, overhead, 0.0), startup[1], preview_report=args.errors_from)
     return 0
 
 
-def estimate(overhead: float, startup: float, probe: int = 8) -> None:
+def estimate(overhead: float, startup: float, probe: int = 8, preview_report: str | None = None) -> None:
     """Probe every final-quality render here with ``probe`` passes of 1 spp: the time per spp and
     the error E after ``probe`` spp give the spp that reaches the render's target (E ∝ 1/√spp),
-    at most its cap; the report's time on M machines follows from its passes and their times."""
+    at most its cap; the report's time on M machines follows from its passes and their times.
+
+    ``preview_report`` (a preview-quality ``report.json``): each render's error measured there
+    at its preview spp predicts the spp too; the larger prediction is used (a probe of 8 spp
+    has rarely drawn the fireflies that dominate E later)."""
+    import json
+
     import pbrmodels
     from pbrmodels.convergence import DEFAULT_PASSES, MIN_PASSES, TARGET_PASSES, pass_spp_for
     from pbrmodels.render import render_converged
@@ -133,6 +147,11 @@ def estimate(overhead: float, startup: float, probe: int = 8) -> None:
     from pbrmodels.scene_library import discover
     from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
 
+    measured = {}
+    if preview_report:
+        for r in json.loads(Path(preview_report).read_text())["renders"]:
+            if r["metadata"].get("error"):
+                measured[f"{r['manifest']}/{r['label']}"] = (r["metadata"]["spp"], r["metadata"]["error"])
     rows = []
     for manifest in discover().values():
         pbrmodels.set_variant(manifest.variant)
@@ -145,32 +164,34 @@ def estimate(overhead: float, startup: float, probe: int = 8) -> None:
             per_spp = r.metadata["seconds"] / probe
             w, h = r.metadata["resolution"]
             pass_spp = pass_spp_for(cap, w * h, passes=TARGET_PASSES if target else DEFAULT_PASSES)
-            spp = cap if not target else min(cap, max(MIN_PASSES * pass_spp,
-                                                      math.ceil(probe * (r.metadata["error"] / target) ** 2)))
-            rows.append((f"{manifest.name}/{render.label}", math.ceil(spp / pass_spp), pass_spp * per_spp,
-                         spp, cap, target))
+            name = f"{manifest.name}/{render.label}"
+            needed = probe * (r.metadata["error"] / target) ** 2 if target else cap
+            if target and name in measured:
+                needed = max(needed, measured[name][0] * (measured[name][1] / target) ** 2)
+            spp = cap if not target else min(cap, max(MIN_PASSES * pass_spp, math.ceil(needed)))
+            rows.append((name, math.ceil(spp / pass_spp), pass_spp * per_spp, spp, cap, target))
     pbrmodels.set_variant("llvm_ad_rgb")
     settings = PREVIEW_SETTINGS["final"]
-    for name, bsdf in PREVIEW_MATERIALS.items():  # the previews stay in-process: one machine's time
+    for name, bsdf in PREVIEW_MATERIALS.items():  # fixed spp, their passes on the cluster too
         scene = material_preview(bsdf, settings["resolution"])
         render_converged(scene, spp=1, pass_spp=1)
         per_spp = render_converged(scene, spp=probe, pass_spp=1).metadata["seconds"] / probe
-        rows.append((f"preview/{name}", 1, settings["spp"] * per_spp, settings["spp"], settings["spp"], None))
+        pass_spp = pass_spp_for(settings["spp"], settings["resolution"][0] * settings["resolution"][1])
+        rows.append((f"preview/{name}", math.ceil(settings["spp"] / pass_spp), pass_spp * per_spp,
+                     settings["spp"], settings["spp"], None))
 
     print(f"\nfinal-quality report, estimated from {probe}-spp probes of every render on this machine "
-          "(spp to reach the target from E ∝ 1/√spp, at most the cap):")
+          "(spp to reach the target from E ∝ 1/√spp, at most the cap"
+          + (f"; errors measured in {preview_report} where larger" if preview_report else "") + "):")
     for name, passes, t_pass, spp, cap, target in rows:
         print(f"  {name:38s} {spp:5d} of {cap:5d} spp: {passes:4d} passes × {t_pass:7.2f} s"
               + (f"  target {target:g}" if target else ""))
-    scenes = [row for row in rows if not row[0].startswith("preview/")]
-    previews = sum(row[2] for row in rows if row[0].startswith("preview/"))
-    print(f"  material previews (in-process, 5 × {settings['spp']} spp): {previews / 60:.1f} min; "
-          "default fits not included")
+    print("  (default fits not included)")
     for machines in (1, 8, 64):
         # One render after another; each render's passes spread over the machines' workers.
         total = sum(math.ceil(passes / machines) * (t_pass + (overhead if machines > 1 else 0.0))
-                    for _, passes, t_pass, *_ in scenes)
-        total += previews + (startup if machines > 1 else 0.0)
+                    for _, passes, t_pass, *_ in rows)
+        total += startup if machines > 1 else 0.0
         print(f"  on {machines:2d} machine{'s' if machines > 1 else ' '} like this one: ~{total / 60:6.1f} min")
 
 

@@ -229,15 +229,35 @@ def _prepare(scene, variant, integrator, parameters):
     _use_variant(variant)
     if isinstance(scene, SceneRecipe):
         scene = scene.build()
-    if isinstance(scene, dict):
-        try:
-            scene = mi.load_dict(scene)
-        except Exception as error:  # noqa: BLE001
-            raise UserError(f"cannot load scene: {mitsuba_message(error)}") from None
-    elif isinstance(scene, (str, os.PathLike)):
-        scene = load_scene(scene, parameters)
+    with _one_thread():
+        if isinstance(scene, dict):
+            try:
+                scene = mi.load_dict(scene)
+            except Exception as error:  # noqa: BLE001
+                raise UserError(f"cannot load scene: {mitsuba_message(error)}") from None
+        elif isinstance(scene, (str, os.PathLike)):
+            scene = load_scene(scene, parameters)
     integrator = load_integrator(integrator) if integrator is not None else scene.integrator()
     return scene, integrator
+
+
+class _one_thread:
+    """Dr.Jit on one thread while a scene loads. Mitsuba recomputes the vertex
+    normals of a mesh stored without them (``terrain.ply``) with parallel
+    atomic additions, whose order, and so the normals' last bits, would vary
+    from load to load with more threads: every load is then the same, and
+    so are the pixels of every process that loads the scene."""
+
+    def __enter__(self):
+        import drjit as dr
+
+        self.threads = dr.thread_count()
+        dr.set_thread_count(1)
+
+    def __exit__(self, *exc):
+        import drjit as dr
+
+        dr.set_thread_count(self.threads)
 
 
 def _metadata(scene, integrator, array, **fields) -> dict:

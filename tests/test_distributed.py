@@ -36,6 +36,10 @@ def cluster():
 
 
 def same(a, b) -> bool:
+    if a.image.shape == b.image.shape and not np.array_equal(a.image, b.image):
+        d = np.abs(a.image - b.image)
+        print(f"images differ: {(d > 0).sum()} values, max {d.max()}, passes {a.metadata['passes']} "
+              f"{b.metadata['passes']}")
     return np.array_equal(a.image, b.image) and np.array_equal(a.stderr, b.stderr) \
         and a.metadata["spp"] == b.metadata["spp"] and a.metadata["passes"] == b.metadata["passes"]
 
@@ -148,3 +152,15 @@ def test07_killed_worker_costs_only_its_tasks(llvm, cluster):
     there = render_converged(CORNELL, executor=killer, **options)
     assert killer.killed is not None and there.metadata["passes"] == 24
     assert same(here, there)
+
+
+def test08_material_previews_as_recipes(llvm, cluster, tmp_path):
+    from pbrmodels import preview
+    from pbrmodels.scenes import PREVIEW_MATERIALS
+
+    small = {"phong": PREVIEW_MATERIALS["phong"]}
+    kw = {"spp": 8, "resolution": (16, 12), "materials": small, "progress": None}
+    here = preview.render_previews(tmp_path / "here", **kw)
+    there = preview.render_previews(tmp_path / "there", executor=cluster, **kw)
+    (a, la, _), (b, lb, mb) = (read_exr(r["phong"]["exr"]) for r in (here, there))
+    assert np.array_equal(a, b) and np.array_equal(la["stderr"], lb["stderr"]) and "dask" in mb["executor"]
