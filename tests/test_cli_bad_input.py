@@ -61,6 +61,7 @@ def files(tmp_path_factory) -> dict[str, str]:
         (root / name).write_text(f"<scene version='3.0.0'>{body}</scene>")
     (root / "sweep_malformed.json").write_text("{not json")
     (root / "sweep_bad_model.json").write_text(json.dumps({"models": ["gouraud"], "references": [{}]}))
+    (root / "sweep_delta.json").write_text(json.dumps({"models": ["phong"], "references": [{"type": "dielectric"}]}))
     (root / "a_file").write_text("")
     return {p.name: str(p) for p in root.iterdir()}
 
@@ -164,6 +165,7 @@ def _table():
         ("sweep-missing", ["fit-sweep", "--config", "nope.json", "--out", "s"], "nope"),
         ("sweep-malformed", ["fit-sweep", "--config", "{sweep_malformed.json}", "--out", "s"], "malformed JSON"),
         ("sweep-model", ["fit-sweep", "--config", "{sweep_bad_model.json}", "--out", "s"], "gouraud"),
+        ("sweep-delta-reference", ["fit-sweep", "--config", "{sweep_delta.json}", "--out", "s"], "no glossy lobe"),
     ]
 
 
