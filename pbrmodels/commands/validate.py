@@ -31,7 +31,7 @@ def add_arguments(parser):
                         help="a JIT Mitsuba variant (default: llvm_ad_rgb); its scalar_* counterpart is "
                              "the reference of the scalar-vs-JIT check")
     parser.add_argument("--quick", action="store_true",
-                        help="reduced settings (about 10x fewer samples, coarser grids): a smoke test")
+                        help="reduced settings (4-16x fewer samples, fewer angles, coarser grids): a smoke test")
     parser.add_argument("--json", action="store_true", help="print the verdicts as JSON (without the plot data) instead of the table")
 
 

@@ -11,7 +11,8 @@ import traceback
 from pathlib import Path
 
 from pbrmodels.errors import UserError
-from pbrmodels.validation import albedo, chi2, consistency, evaluate, gradients, lobes, reciprocity, robustness, variants
+from pbrmodels.validation import (albedo, chi2, consistency, evaluate, gradients, lobes, reciprocity, robustness,
+                                  variants)
 from pbrmodels.validation.result import CheckResult, Report
 
 #: the Mitsuba variant ``validate`` runs in unless told otherwise
@@ -115,7 +116,7 @@ def validate(bsdf_dict: dict, *, variant: str = DEFAULT_VARIANT, quick: bool = F
         counterpart, the gradient check needs an ``_ad_`` variant. It is left
         active afterwards.
     quick : bool
-        Reduced settings (about 10x fewer samples, coarser grids): a smoke
+        Reduced settings (4-16x fewer samples, fewer angles, coarser grids): a smoke
         test, with less power to detect small errors.
     out : str or os.PathLike, optional
         Folder for ``validation.json``, ``index.html`` and its plots.
