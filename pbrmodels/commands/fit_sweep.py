@@ -26,6 +26,18 @@ def add_arguments(parser):
     add_distribution_options(parser)
 
 
+def check_lobes(config: dict) -> None:
+    """Every reference of the grid has a lobe to fit (one line before the
+    progress bar, not an error half way through the sweep)."""
+    from pbrmodels.fits.fitting import check_has_lobe
+    from pbrmodels.fits.reference import is_merl, load_bsdf
+    from pbrmodels.fits.sweep import expand_references
+
+    for reference in expand_references(config["references"]):
+        if not is_merl(reference):
+            check_has_lobe(load_bsdf(reference), reference)
+
+
 def run(args) -> int:
     from pbrmodels.fits.cache import enable_jax_compilation_cache
     from pbrmodels.atomic import ensure_writable
@@ -35,6 +47,7 @@ def run(args) -> int:
 
     check_distribution_options(args)
     config = load_config(args.config)
+    check_lobes(config)
     enable_jax_compilation_cache()
     ensure_writable(args.out, directory=True)
     with executor(args) as ex:  # chunks of references on Dask workers, or in-process
