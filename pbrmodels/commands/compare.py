@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-HELP = "compare two images (EXR or PNG; B is the reference): RMSE, relMSE, mean and 95th-percentile ΔE2000"
+HELP = ("compare two images (EXR or PNG; B is the reference): RMSE, relMSE, mean and 95th-percentile ΔE2000; "
+        "for EXRs with a stderr layer (render, report), whether the difference is within their noise")
 
 
 def add_arguments(parser):
