@@ -83,14 +83,17 @@ def non_finite_problems(bsdf, rng: np.random.Generator, count: int, strict: bool
 def fuzzed_parameters(bsdf_dict: dict, rng: np.random.Generator, per_parameter: int = 2):
     """Dictionaries with one numeric parameter moved to an extreme value each.
 
-    Floats, and lists of floats (RGB), are scaled by each factor in
+    Floats, lists of floats (RGB) and the ``value`` of an ``rgb`` or
+    ``spectrum`` dictionary are scaled by each factor in
     :data:`EXTREME_SCALES`, by ``per_parameter`` random log-uniform factors
     in [10⁻³, 10³], and set to 0. Yields ``(key, value, dictionary)``.
     """
     for key, value in bsdf_dict.items():
         if key in NOT_FUZZED or isinstance(value, bool):
             continue
-        array = np.asarray(value) if isinstance(value, (int, float, list, tuple)) else None
+        nested = isinstance(value, dict) and value.get("type") in ("rgb", "spectrum") and "value" in value
+        number = value["value"] if nested else value
+        array = np.asarray(number) if isinstance(number, (int, float, list, tuple)) else None
         if array is None or array.dtype.kind not in "if" or array.size == 0:
             continue
         base = np.where(array == 0, 1.0, array.astype(np.float64))
@@ -98,6 +101,8 @@ def fuzzed_parameters(bsdf_dict: dict, rng: np.random.Generator, per_parameter: 
         for scale in scales:
             new = base * scale
             new_value = float(new) if array.ndim == 0 else new.tolist()
+            if nested:
+                new_value = {**value, "value": new_value}
             yield key, new_value, {**bsdf_dict, key: new_value}
 
 
