@@ -38,6 +38,7 @@ import numpy as np
 from pbrmodels.atomic import copy_file, ensure_writable, make_dirs, transactional, write_text
 from pbrmodels.compare import ImageDifference, compare_images, false_colour
 from pbrmodels.errors import UserError
+from pbrmodels.limits import check_render
 from pbrmodels.exr import write_exr
 from pbrmodels.imaging import write_png
 from pbrmodels.scene_library import (DATA_SCENES, QUALITIES, Comparison, Manifest, Render, discover, resolve,
@@ -122,6 +123,8 @@ def check_manifests(selected: list[Manifest], manifests: dict[str, Manifest], qu
                 scene = load_scene(render.scene, manifest.parameters_for(render, quality))
                 load_integrator(render.integrator)
             except UserError as error:
+                spp = manifest.spp_for(render, quality)  # bounded with the film's size (pbrmodels.limits)
+                check_render(*scene.sensors()[0].film().crop_size(), spp if spp is not None else 1)
                 raise UserError(f"{where}: {error}") from None
             sizes[(manifest.name, render.label)] = tuple(int(v) for v in scene.sensors()[0].film().crop_size())
     for manifest in selected:

@@ -230,6 +230,21 @@ def test_existing_output_left_as_it_was(files, tmp_path, capsys, monkeypatch):
     assert (tmp_path / "r" / "index.html").read_text() == "the previous report"
 
 
+def test_report_absurd_manifest_spp(tmp_path, capsys, monkeypatch):
+    """A scene manifest asking for 10^12 spp fails while the manifests are checked, in one line."""
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    (scenes / "greedy.json").write_text(json.dumps({
+        "title": "t", "description": "d", "scene": CORNELL, "spp": {"preview": 10**12, "final": 1},
+        "parameters": {"preview": {"resx": 8, "resy": 8}, "final": {"resx": 8, "resy": 8}},
+        "renders": [{"label": "ao", "title": "ao", "integrator": {"type": "ao"}}]}))
+    monkeypatch.setenv("PBRMODELS_SCENE_PATH", str(scenes))
+    monkeypatch.chdir(tmp_path)
+    _, _, err = run_bad(["report", "--out", "r", "--scene", "greedy", "--no-previews", "--no-fits"],
+                        capsys, tmp_path)
+    assert "scene 'greedy', render 'ao'" in err and "spp" in err
+
+
 # ---------------------------------------------------------------- fuzzing the numeric options
 
 #: Numbers as a user might type them: small, huge, negative, non-finite, not numbers.

@@ -156,7 +156,9 @@ def resolve_scene(args) -> dict:
     return {"scene": render.scene, "name": manifest.name, "label": label, "integrator": spec,
             "spp": args.spp or manifest.spp_for(render, args.quality),
             "parameters": {**manifest.parameters_for(render, args.quality), **parameters},
-            "variant": args.variant or manifest.variant}
+            "variant": args.variant or manifest.variant,
+            # the manifest's target at this quality, unless --spp fixes the samples (its spp is then the cap)
+            "target_error": None if args.spp else manifest.target_error_for(render, args.quality)}
 
 
 def check_scene_parameters(parameters: dict) -> None:
@@ -202,7 +204,8 @@ def _run_scene(args, ex) -> int:
     result = render_converged(job["scene"], parameters=job["parameters"],
                               spp=None if args.target_error is not None else job["spp"], seed=args.seed,
                               integrator=job["integrator"], aovs=AOVS if args.aovs else None,
-                              target_error=args.target_error, max_spp=args.max_spp, max_time=args.max_time,
+                              target_error=args.target_error or job.get("target_error"), max_spp=args.max_spp,
+                              max_time=args.max_time,
                               executor=ex, progress=sys.stderr, label=f"{job['name']} [{job['label']}]")
     meta = result.metadata
     rgb, layers = split_layers(result.image, meta["channels"])
