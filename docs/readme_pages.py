@@ -58,7 +58,9 @@ def inline(text: str) -> str:
             out.append(rf"\ **{strong}**\ " if strong else "")
         pos = match.end()
     out.append(escape(text[pos:]))
-    return "".join(out)
+    # An escaped space at a line's end would escape the line break (docutils
+    # strips the trailing space): the break separates the words already.
+    return re.sub(r"(?<!\\)\\ (?=\n|$)", "", "".join(out))
 
 
 # ---------------------------------------------------------------- blocks

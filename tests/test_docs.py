@@ -68,6 +68,8 @@ class TestConverter:
         rst = self.convert("a `code`'s **bold\nacross lines** and x_y * z | w [site](https://x.org)")
         assert r"\ ``code``\ 's" in rst and r"\ **bold" in rst and "across lines**" in rst
         assert r"x\_y \* z \| w" in rst and r"`site <https://x.org>`__" in rst
+        # no escaped space before a line break: it would join the two lines' words
+        assert "\\ \n" not in self.convert("see `a`\nand `b`")
 
     def test02_blocks(self):
         rst = self.convert("## T\n\npara\n\n    $ cmd --x\n\n- one\ncontinued\n- two\n\n"
@@ -75,7 +77,7 @@ class TestConverter:
                            "text\n![alt](docs/gallery/x.png)\n")
         assert ".. code-block:: text\n\n   $ cmd --x" in rst
         assert "- one\n  continued\n- two" in rst
-        assert ".. list-table::" in rst and r"   * - \ ``1``\ " in rst
+        assert ".. list-table::" in rst and "   * - \\ ``1``\n" in rst
         assert ".. code-block:: python\n\n   print(1)" in rst
         assert "text\n\n.. image:: ../gallery/x.png\n   :alt: alt" in rst
 
