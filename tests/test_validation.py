@@ -171,3 +171,16 @@ def test_plugin_file_that_registers_at_import(tmp_path):
     report = validate({"type": "broken_nonreciprocal", "kd": 0.5}, quick=True, plugin=str(plugin))
     assert {c.name for c in report.failures} == {"reciprocity"}
     assert report["scalar_vs_jit"].verdict == "pass"
+
+
+def _has_cuda() -> bool:
+    import drjit as dr
+
+    return dr.has_backend(dr.JitBackend.CUDA)
+
+
+@pytest.mark.skipif(_has_cuda(), reason="this machine has CUDA: cuda_ad_rgb is usable here")
+def test_cli_unusable_cuda_variant_exits_2(capsys):
+    assert main(["validate", "diffuse", "--variant", "cuda_ad_rgb", "--quick"]) == 2
+    assert "cannot activate variant 'cuda_ad_rgb' on this machine" in capsys.readouterr().err
+    validate({"type": "diffuse"}, quick=True)  # the default variant works again afterwards

@@ -10,7 +10,7 @@ import time
 import traceback
 from pathlib import Path
 
-from pbrmodels.errors import UserError
+from pbrmodels.errors import UserError, one_line
 from pbrmodels.validation import (albedo, chi2, consistency, evaluate, gradients, lobes, reciprocity, robustness,
                                   variants)
 from pbrmodels.validation.result import CheckResult, Report
@@ -45,6 +45,8 @@ class PluginLoader:
             set_variant(variant)
         except (ValueError, LLVMVersionError) as error:
             raise UserError(str(error)) from None
+        except (ImportError, RuntimeError) as error:  # e.g. a cuda_* variant on a machine without CUDA
+            raise UserError(f"cannot activate variant {variant!r} on this machine: {one_line(str(error))}") from None
         if self.plugin is None:
             return
         try:
