@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     parameters = {"resx": args.resolution[0], "resy": args.resolution[1]}
     plan = {"passes": args.passes, "pass_spp": args.pass_spp}
     print(f"plan: {args.passes} passes × {args.pass_spp} spp, {args.resolution[0]}×{args.resolution[1]}, "
-          f"Cornell box path tracing; {cores} cores; minimum of {args.repeat} runs")
+          f"Cornell box path tracing; {cores} cores; medians of {args.repeat} alternating rounds")
 
     timed_render(scene, parameters, {"passes": 1, "pass_spp": 1}, threads=cores)  # warm-up: kernels compiled
     reference = timed_render(scene, parameters, plan, threads=cores)[1]

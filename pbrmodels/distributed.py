@@ -119,7 +119,7 @@ class DaskExecutor:
         threads = threads or max(1, (os.cpu_count() or 1) // workers)
         _quiet()
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.CRITICAL,
+                               dashboard_address=":0", silence_logs=logging.CRITICAL,
                                env={THREADS_ENV: str(threads)})
         return cls(Client(cluster, set_as_default=False), cluster, retries=retries)
 
