@@ -40,7 +40,7 @@ from pbrmodels.errors import UserError, user_message
 COMMANDS = ["render", "halftone", "compare", "report", "fit", "fit-sweep", "validate"]
 
 #: How often (seconds) the main thread looks at the worker; a signal wakes it sooner.
-_POLL = 0.1
+_POLL = 0.02
 
 
 class _ArgumentError(Exception):
@@ -138,8 +138,13 @@ def _exit_on_signal(label: list[str]):
     return on_signal
 
 
-def _in_worker(command: str, work) -> int:
-    """:func:`run_command` in a worker thread while the main thread waits (and handles signals)."""
+def _in_worker(command: str, work, handler=None) -> int:
+    """:func:`run_command` in a worker thread while the main thread waits (and handles signals).
+
+    ``handler`` is re-installed at every poll: ``mi.render`` installs its own
+    SIGINT handler for its duration (it logs "Received interrupt signal,
+    winding down.." on standard output, cancels the render, then passes the
+    signal on), which would add a line to the output and delay the stop."""
     result: dict[str, int] = {}
 
     def target():
@@ -149,6 +154,8 @@ def _in_worker(command: str, work) -> int:
     worker.start()
     while worker.is_alive():
         worker.join(_POLL)
+        if handler is not None:
+            signal.signal(signal.SIGINT, handler)
     return result.get("status", 1)
 
 
@@ -181,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
         def work():
             return args._run(args)
 
-        return _in_worker(args.command, work) if in_main else run_command(args.command, work)
+        return _in_worker(args.command, work, handler) if in_main else run_command(args.command, work)
     finally:
         for s, old in previous.items():
             signal.signal(s, old)
