@@ -47,8 +47,8 @@ MAX_WAVEFRONT = 2**32 - 1
 #: Bytes per pixel and channel a render needs at peak (float32 film
 #: accumulator, weights and output tensor; float64 pass sums in NumPy).
 BYTES_PER_CHANNEL = 4 * 3 + 8 * 2
-#: Fraction of the available memory a single image may take.
-MEMORY_FRACTION = 0.5
+#: Fraction of the available memory a single image may take (the rest: the scene, Dr.Jit, JAX).
+MEMORY_FRACTION = 0.8
 
 
 def _integer(value, option: str) -> int:
