@@ -13,7 +13,13 @@ data and the same starting point are fitted
 It prints the time per fit after compilation for one reference and for a
 batch of 64 references, the ratios, the whole pipeline's time per fit
 (grid search + two LM runs) and the time to sample a reference at 10⁶
-direction pairs with ``bsdf.eval``.
+direction pairs with ``bsdf.eval``. JAX (one reference) and SciPy are
+timed the same way: on the same references, alternately, ``--repeats``
+runs each, medians; the batches' times are medians of ``--repeats`` runs.
+
+``--measured`` runs the measurement-scale case instead (:func:`measured_case`):
+one MERL-size table, every model, JAX/optimistix against SciPy on the same
+residual function, data and start, and the whole pipeline's time per fit.
 
 It also prints two floors: the batched cost of one evaluation of these
 residuals, and of one residual plus one Jacobian column (``jax.linearize``),
@@ -161,10 +167,111 @@ def sample_all(repeats: int):
     return d, np.stack([sample_reference(r, d) for r in references(BATCH)])
 
 
+# --------------------------------------------------------------------------
+# The measurement-scale case: one MERL-size table, every model
+# --------------------------------------------------------------------------
+
+#: Starting shape values of the measured case (near, not at, the optimum).
+MEASURED_STARTS = {"phong": 20.0, "blinnphong": 50.0, "torrance_sparrow": 0.15}
+
+
+def measured_case(repeats: int) -> None:
+    """Every model fitted to one MERL-size table (90 × 90 × 180 bins × 3
+    channels, tabulated from Beckmann α = 0.2 Cu; the bins with θi, θo < 80°
+    enter the fit): JAX/optimistix against SciPy on the same residual
+    function, data and start.
+
+    SciPy's ``least_squares(method="lm")`` (MINPACK) calls the pipeline's
+    own residual function, jitted, as a NumPy callable, with its default
+    finite-difference Jacobian; JAX runs the pipeline's LM polish (the same
+    residuals, unknowns scaled, optimistix LM), jitted. The two are timed
+    alternately, ``repeats`` times each, medians printed; the whole
+    pipeline (grid on every k-th pair, two starts, LM on every pair) is
+    timed after compilation too.
+    """
+    import jax
+    import jax.numpy as jnp
+    import optimistix as optx
+    from scipy.optimize import least_squares
+
+    import pbrmodels
+    from pbrmodels import measured
+    from pbrmodels.fits.directions import measured_directions
+    from pbrmodels.fits.models import FitModel
+    from pbrmodels.fits.solve import MAX_STEPS, lm_solver, make_residuals, scaled, shared_data, solve, unknown_scales
+
+    pbrmodels.set_variant("llvm_ad_rgb")
+    table = measured.tabulate_bsdf({"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2,
+                                    "material": "Cu"})
+    d = measured_directions(80.0)
+    rho = table.f.reshape(-1, 3)[d.bins]
+    print(f"measured case: a MERL-size table, {measured.MERL_BINS} bins × 3 channels; "
+          f"{len(d)} bins with θi, θo < 80° enter the fit ({3 * len(d)} residuals)")
+    for name, fresnel in (("lambert", None), ("phong", None), ("blinnphong", None), ("torrance_sparrow", "F0")):
+        model = FitModel(name, fresnel)
+        # -- the whole pipeline, after compilation
+        solve(model, rho[None], [{}], d)
+        t0 = time.perf_counter()
+        (solution,) = solve(model, rho[None], [{}], d)
+        t_pipeline = time.perf_counter() - t0
+        shape = {k: round(float(v), 4) for k, v in solution.params.items() if k in ("n", "m")}
+        if model.shape is None:
+            print(f"  {name:17s}: pipeline {t_pipeline:6.2f} s per fit after compilation "
+                  "(linear: no LM, kd by projection)")
+            continue
+        _, residuals = make_residuals(model, "ngan")
+        with jax.enable_x64(True):
+            shared = {k: jnp.asarray(v, dtype=jnp.float64) for k, v in shared_data(d).items()}
+            args = ({"rho": jnp.asarray(rho), "fresnel": {}, "mask": jnp.ones(len(d))}, shared)
+            y0 = model.initial(MEASURED_STARTS[name])
+            flat0, unravel = jax.flatten_util.ravel_pytree(y0)
+
+            def polish(y0):
+                scale = unknown_scales(residuals, y0, args)
+                sol = optx.least_squares(scaled(residuals, scale), lm_solver(),
+                                         jax.tree.map(jnp.multiply, y0, scale), args=args,
+                                         max_steps=MAX_STEPS, throw=False)
+                return jax.tree.map(jnp.divide, sol.value, scale), sol.stats["num_steps"]
+
+            jax_polish = jax.jit(polish)
+            residual_np = jax.jit(lambda flat: residuals(unravel(flat), args))
+            t0 = time.perf_counter()
+            y_jax, steps = jax.block_until_ready(jax_polish(y0))
+            t_compile = time.perf_counter() - t0
+            residual_np(flat0).block_until_ready()
+
+            def scipy_fit():
+                return least_squares(lambda x: np.asarray(residual_np(jnp.asarray(x))), np.asarray(flat0),
+                                     method="lm", xtol=1e-7, ftol=1e-10)
+
+            t_jax, t_scipy = [], []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                jax.block_until_ready(jax_polish(y0))
+                t_jax.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                sol = scipy_fit()
+                t_scipy.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            residual_np(flat0).block_until_ready()
+            t_residual = time.perf_counter() - t0
+        shape_key = model.shape
+        jax_value = float(np.exp(np.asarray(y_jax[f"log_{shape_key}"])))
+        scipy_value = float(np.exp(unravel(jnp.asarray(sol.x))[f"log_{shape_key}"]))
+        j, sp = statistics.median(t_jax), statistics.median(t_scipy)
+        print(f"  {name:17s}: pipeline {t_pipeline:6.2f} s per fit after compilation ({shape}); "
+              f"LM from {shape_key} = {MEASURED_STARTS[name]:g}: JAX/optimistix {j:6.2f} s "
+              f"({int(steps)} steps; compile {t_compile:.0f} s), SciPy {sp:6.2f} s ({sol.nfev} residual "
+              f"evaluations of {1e3 * t_residual:.0f} ms), ratio SciPy / JAX {sp / j:5.2f} ×; "
+              f"{shape_key} {jax_value:.5g} vs {scipy_value:.5g} (medians of {repeats}, alternated)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scipy-fits", type=int, default=8, help="references fitted with SciPy (8)")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--measured", action="store_true",
+                        help="run the measurement-scale case only: one MERL-size table, every model")
     stored = parser.add_mutually_exclusive_group()
     stored.add_argument("--save-data", metavar="FILE.npz", help="store the directions and sampled references")
     stored.add_argument("--data", metavar="FILE.npz", help="fit stored samples (no Mitsuba, no sampling line)")
@@ -176,6 +283,13 @@ def main() -> None:
     from scipy.optimize import least_squares
 
     import_from_checkout()
+    if args.measured:
+        import jax.flatten_util  # noqa: F401
+
+        print(f"pbrmodels fit benchmark, measured case — {jax.devices()[0].platform}, "
+              f"{__import__('os').cpu_count()} CPU cores")
+        measured_case(args.repeats)
+        return
 
     from pbrmodels.fits.directions import DirectionSet
     from pbrmodels.fits.models import FitModel
@@ -233,9 +347,8 @@ def main() -> None:
         n_batch, steps_batch = (np.asarray(x) for x in jax.block_until_ready(batched(y0s, rho_j)))
         t_compile_batch = time.perf_counter() - t0
         jax.block_until_ready(grouped(y0s, rho_j))
-        t_single, _ = best_of(lambda: jax.block_until_ready(single(y0, rho_j[0])), args.repeats)
-        t_batch, _ = best_of(lambda: jax.block_until_ready(batched(y0s, rho_j)), args.repeats)
-        t_grouped, _ = best_of(lambda: jax.block_until_ready(grouped(y0s, rho_j)), args.repeats)
+        _, t_batch = best_of(lambda: jax.block_until_ready(batched(y0s, rho_j)), args.repeats)
+        _, t_grouped = best_of(lambda: jax.block_until_ready(grouped(y0s, rho_j)), args.repeats)
 
         # the floor: one residual + one Jacobian column per step, batched
         def residual_and_column(log_n, rho):
@@ -250,18 +363,29 @@ def main() -> None:
         t_eval, _ = best_of(lambda: jax.block_until_ready(floor_eval(y0s["log_n"], rho_j)), 2 * args.repeats)
         t_res, _ = best_of(lambda: jax.block_until_ready(floor_residual(y0s, rho_j)), 2 * args.repeats)
 
-    # -- SciPy on the same residuals -----------------------------------------------------
-    scipy_times, scipy_n = [], []
+    # -- SciPy on the same residuals, alternated with JAX on the same references -------
+    # Both sides are timed the same way: each of the first --scipy-fits
+    # references is fitted by JAX (one reference, jitted) and by SciPy one
+    # after the other, --repeats times; each side's figure is the median of
+    # its runs. Alternating keeps a change of the shared machine's load from
+    # favouring one side.
+    jax_times, scipy_times, scipy_n = [], [], []
     for b in range(args.scipy_fits):
         fun = NumpyResiduals(shared_np, rhos[b])
         with jax.enable_x64(True):
             r_jax = np.asarray(residuals(y0, problem(rho_j[b])))
         np.testing.assert_allclose(fun(np.array([np.log(START_N)])), r_jax, rtol=1e-9, atol=1e-12)
-        start = time.perf_counter()
-        sol = least_squares(fun, np.array([np.log(START_N)]), method="lm", xtol=1e-7, ftol=1e-10)
-        scipy_times.append(time.perf_counter() - start)
+        jax.block_until_ready(single(y0, rho_j[b]))
+        for _ in range(args.repeats):
+            start = time.perf_counter()
+            jax.block_until_ready(single(y0, rho_j[b]))
+            jax_times.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            sol = least_squares(fun, np.array([np.log(START_N)]), method="lm", xtol=1e-7, ftol=1e-10)
+            scipy_times.append(time.perf_counter() - start)
         scipy_n.append(float(np.exp(sol.x[0])))
     t_scipy = statistics.median(scipy_times)
+    t_single = statistics.median(jax_times)
     fun = NumpyResiduals(shared_np, rhos[0])
     t_numpy_eval, _ = best_of(lambda: fun(np.array([np.log(START_N)])), 20)
     agree = np.max(np.abs(np.array(scipy_n) / np.exp(np.asarray(n_batch[:args.scipy_fits])) - 1))
@@ -272,13 +396,14 @@ def main() -> None:
 
     print(f"blinnphong, Ngan loss, {len(d)} direction pairs × 3 channels, start n = {START_N:g}")
     print(f"  compile: single {t_compile_single:.1f} s, batch of {BATCH} {t_compile_batch:.1f} s")
-    print(f"  JAX/optimistix, one reference       : {1e3 * t_single:8.1f} ms per fit")
+    print(f"  JAX/optimistix, one reference       : {1e3 * t_single:8.1f} ms per fit "
+          f"(median of {len(jax_times)}: {args.scipy_fits} references × {args.repeats}, alternated with SciPy)")
     print(f"  JAX/optimistix, batch of {BATCH} (vmap)  : {1e3 * t_batch / BATCH:8.1f} ms per fit "
           f"({1e3 * t_batch:.0f} ms per batch; LM steps median {int(np.median(steps_batch))}, "
           f"max {int(np.max(steps_batch))}: a vmapped loop runs to the slowest)")
     print(f"  JAX/optimistix, 64 as 8 × vmap of 8  : {1e3 * t_grouped / BATCH:8.1f} ms per fit")
     print(f"  SciPy least_squares (lm), NumPy     : {1e3 * t_scipy:8.1f} ms per fit "
-          f"(median of {args.scipy_fits}; n agrees to {agree:.1e})")
+          f"(median of {len(scipy_times)}, the same references and runs; n agrees to {agree:.1e})")
     print(f"  ratio SciPy / JAX, one reference    : {t_scipy / t_single:8.1f} ×")
     print(f"  ratio SciPy / JAX, batch of {BATCH}      : {t_scipy / (t_batch / BATCH):8.1f} ×  (target ≥ 10 ×)")
     print(f"  ratio SciPy / JAX, 8 × vmap of 8     : {t_scipy / (t_grouped / BATCH):8.1f} ×")

@@ -10,7 +10,7 @@ Public API (listed once, here):
 - :func:`fit_image_space`, :class:`ImageSpaceFit` — image-space fits by
   differentiable rendering (figure: :func:`~pbrmodels.fits.plots.plot_image_space`);
 - :func:`default_fits` — the report's quick table of fits;
-- :func:`plot_lobes`, :func:`plot_sweep` — figures;
+- :func:`plot_lobes`, :func:`plot_sweep`, :func:`plot_material_errors` — figures;
 - :func:`default_directions`, :func:`plane_of_incidence_directions`,
   :class:`DirectionSet` — the documented sample sets;
 - :func:`sample_reference`, :func:`parse_reference`, :func:`check_reference`
@@ -23,7 +23,7 @@ from pbrmodels.fits.directions import DirectionSet, default_directions, plane_of
 from pbrmodels.fits.fitting import FitWarning, fit, fit_references
 from pbrmodels.fits.image_space import ImageSpaceFit, fit_image_space
 from pbrmodels.fits.losses import LOSSES
-from pbrmodels.fits.plots import plot_lobes, plot_sweep
+from pbrmodels.fits.plots import plot_lobes, plot_material_errors, plot_sweep
 from pbrmodels.fits.reference import check_reference, parse_reference, sample_reference
 from pbrmodels.fits.sweep import load_config, run_sweep
 from pbrmodels.fits.verify import verify
@@ -43,6 +43,7 @@ __all__ = [
     "parse_reference",
     "plane_of_incidence_directions",
     "plot_lobes",
+    "plot_material_errors",
     "plot_sweep",
     "run_sweep",
     "sample_reference",

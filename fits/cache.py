@@ -72,8 +72,10 @@ def store(key: str, f: np.ndarray, reference: dict, variant: str, sample_set: st
 
 def enable_jax_compilation_cache() -> Path:
     """Keep JAX's compiled solvers on disk beside the samples (``jax/``),
-    so a second ``pbrmodels fit`` skips most of the compile time. A
-    process-wide JAX setting: the CLI turns it on, the library never does."""
+    so a second ``pbrmodels fit`` skips most of the compile time, and the
+    solvers' executables (``executables/``, :mod:`pbrmodels.fits.executables`),
+    so that it skips the tracing too. A process-wide JAX setting: the CLI
+    turns it on, the library never does."""
     import jax
 
     folder = cache_dir().parent / "jax"
@@ -83,4 +85,7 @@ def enable_jax_compilation_cache() -> Path:
         return folder
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    from pbrmodels.fits import executables
+
+    executables.enable()  # and the compiled solvers themselves (no tracing when warm)
     return folder

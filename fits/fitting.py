@@ -23,7 +23,7 @@ from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import MODEL_NAMES, FitModel
 from pbrmodels.fits.directions import sample_set as named_sample_set
 from pbrmodels.fits.reference import (DEFAULT_VARIANT, check_reference, is_merl, load_bsdf, reference_fresnel,
-                                      sample_reference, sampling_variant)
+                                      sample_reference, samples_cached, sampling_variant)
 from pbrmodels.fits.solve import MAX_THETA_DEG, solve
 
 #: What ``--fit-fresnel`` may ask a Torrance–Sparrow fit to fit.
@@ -164,7 +164,9 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
     sampled, groups = [], {}
     for index, reference in enumerate(references):
         start = time.perf_counter()
-        if not is_merl(reference):  # a delta BSDF (dielectric, conductor, null): one line, not a reshape error
+        # A delta BSDF (dielectric, conductor, null): one line, not a reshape error. Cached
+        # samples (not all zero) were taken from a BSDF that loaded and has a lobe.
+        if not is_merl(reference) and not samples_cached(reference, directions, variant):
             check_has_lobe(load_bsdf(reference, variant), reference)
         rho = sample_reference(reference, directions, variant)
         fresnel = reference_fresnel(reference, variant) if model == "torrance_sparrow" else None
@@ -320,13 +322,18 @@ def reflected_light_error(fit_model, params: dict, rho: np.ndarray, data, direct
     f = np.asarray(fit_model.brdf(p, jnp.asarray(directions.wi[inside]), jnp.asarray(directions.wo[inside]), data))
     w = (directions.weight * directions.cos_theta_o)[inside][:, None]
     theta = directions.theta_i[inside]
-    errors = []
-    for t in np.unique(theta):
-        rows = theta == t
-        a_ref, a_fit = np.sum(w[rows] * rho[inside][rows], axis=0), np.sum(w[rows] * f[rows], axis=0)
-        ok = a_ref > 1e-12
-        errors.extend(np.abs(a_fit[ok] - a_ref[ok]) / a_ref[ok])
-    return round(float(np.mean(errors)), 4) if errors else float("nan")
+    # Incident directions: the set's own θi, or 1° bands where every pair has
+    # its own (the measured set), summed with bincount (not a loop per θi).
+    values, band = np.unique(theta, return_inverse=True)
+    if len(values) > 90:
+        band = np.minimum((np.degrees(theta)).astype(int), 89)
+    count = int(band.max()) + 1
+    f = np.broadcast_to(f, (len(theta), 3))
+    a_ref = np.stack([np.bincount(band, w[:, 0] * rho[inside][:, c], count) for c in range(3)], axis=1)
+    a_fit = np.stack([np.bincount(band, w[:, 0] * f[:, c], count) for c in range(3)], axis=1)
+    ok = a_ref > 1e-12
+    errors = np.abs(a_fit[ok] - a_ref[ok]) / a_ref[ok]
+    return round(float(np.mean(errors)), 4) if errors.size else float("nan")
 
 
 def fit_quality(solution, max_theta_deg: float) -> dict:

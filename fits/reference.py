@@ -326,8 +326,7 @@ def sample_reference(reference: dict, directions: DirectionSet, variant: str = D
         f = data.f.reshape(-1, 3)[directions.bins]
         return np.where(data.valid.reshape(-1)[directions.bins][:, None], f, np.nan)
     variant = sampling_variant(reference, variant)
-    identity = dict(reference, _file=list(_file_identity(reference))) if is_merl(reference) else reference
-    key = cache.reference_key(identity, variant, f"{directions.name}-{directions.version}")
+    key = _cache_key(reference, directions, variant)
     if use_cache:
         hit = cache.load(key, len(directions))
         if hit is not None:
@@ -338,6 +337,22 @@ def sample_reference(reference: dict, directions: DirectionSet, variant: str = D
     if use_cache:
         cache.store(key, f, reference, variant, f"{directions.name}-{directions.version}")
     return f
+
+
+def _cache_key(reference: dict, directions: DirectionSet, variant: str) -> str:
+    identity = dict(reference, _file=list(_file_identity(reference))) if is_merl(reference) else reference
+    return cache.reference_key(identity, variant, f"{directions.name}-{directions.version}")
+
+
+def samples_cached(reference: dict, directions: DirectionSet, variant: str = DEFAULT_VARIANT) -> bool:
+    """Whether :func:`sample_reference` would answer from the disk cache
+    (then the reference loaded and evaluated cleanly before: a warm CLI run
+    skips loading it into Mitsuba to check it)."""
+    if is_merl(reference) and directions.bins is not None:
+        return False
+    key = _cache_key(check_reference(reference), directions, sampling_variant(reference, variant))
+    hit = cache.load(key, len(directions))
+    return hit is not None and bool(np.any(hit > 0))  # all zeros: a delta BSDF, let the CLI say so
 
 
 def _file_identity(reference: dict) -> tuple:

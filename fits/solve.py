@@ -46,6 +46,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from pbrmodels.fits import executables
 from pbrmodels.fits.directions import DirectionSet
 from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import FitModel
@@ -388,7 +389,6 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
     pairs = -(-len(directions) // PAIR_BUCKET) * PAIR_BUCKET
     # Samples that are NaN (not measured) get zero weight through a mask.
     masks = [np.all(np.isfinite(np.asarray(r)), axis=1) for r in rhos]
-    masked = not all(m.all() for m in masks)
     rhos = [_padded(np.where(m[:, None], np.asarray(r), 0.0), pairs, zero=False) for r, m in zip(rhos, masks)]
     masks = [_padded(m.astype(np.float64), pairs, zero=True) for m in masks]
     if chunk is None:
@@ -407,9 +407,10 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
                 "fresnel": jax.tree.map(lambda *xs: jnp.asarray(np.stack(xs), dtype=jnp.float64),
                                         *[fresnels[b] for b in block]),
             }
-            if masked:
-                batch["mask"] = jnp.asarray(np.stack([masks[b] for b in block]), dtype=jnp.float64)
-            outputs.append(jax.tree.map(np.asarray, solver(batch, shared)))
+            batch["mask"] = jnp.asarray(np.stack([masks[b] for b in block]), dtype=jnp.float64)
+            run = executables.compiled(solver, (model.name, model.fresnel, loss, bool(conserve_energy), MAX_STEPS,
+                                                stride), batch, shared)
+            outputs.append(jax.tree.map(np.asarray, run(batch, shared)))
             if progress is not None:
                 progress(min(count, lo + chunk) - lo)
     out = jax.tree.map(lambda *xs: np.concatenate(xs)[:count], *outputs)

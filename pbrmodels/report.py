@@ -88,6 +88,7 @@ class Report:
     fit_note: str = ""
     halftone: dict | None = None                          # {"source", "sheet", "figures": {method: mse}}
     sweep_plots: list = field(default_factory=list)      # copies of the committed sweep's figures
+    measured: list | None = None                          # --measured: pbrmodels.fits.measured_previews
     seconds: float = 0.0
 
 
@@ -122,9 +123,9 @@ def check_manifests(selected: list[Manifest], manifests: dict[str, Manifest], qu
             try:
                 scene = load_scene(render.scene, manifest.parameters_for(render, quality))
                 load_integrator(render.integrator)
-            except UserError as error:
                 spp = manifest.spp_for(render, quality)  # bounded with the film's size (pbrmodels.limits)
                 check_render(*scene.sensors()[0].film().crop_size(), spp if spp is not None else 1)
+            except UserError as error:
                 raise UserError(f"{where}: {error}") from None
             sizes[(manifest.name, render.label)] = tuple(int(v) for v in scene.sensors()[0].film().crop_size())
     for manifest in selected:
@@ -143,7 +144,8 @@ def check_manifests(selected: list[Manifest], manifests: dict[str, Manifest], qu
 def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None = None, seed: int = 0,
                  previews: bool = True, fits: bool = True, manifests: dict[str, Manifest] | None = None,
                  preview_options: dict | None = None, progress=sys.stderr, target_error: float | None = None,
-                 max_spp: int | None = None, max_time: float | None = None, executor=None) -> Path:
+                 max_spp: int | None = None, max_time: float | None = None, executor=None,
+                 measured=None, measured_options: dict | None = None) -> Path:
     """Render, compare and write ``out_dir/index.html``; returns its path.
 
     ``scenes`` restricts the report to those manifest names; ``manifests``
@@ -155,6 +157,9 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
     error at this quality (``target_error`` replaces it for every render),
     its spp, ``max_spp`` or ``max_time`` seconds; ``executor`` (a
     :mod:`pbrmodels.distributed` executor) runs the passes, in-process by default.
+    ``measured`` (a folder of MERL files) adds the measured materials beside
+    their fitted models (:func:`pbrmodels.fits.measured_previews.measured_previews`;
+    ``measured_options`` overrides its ``models``, ``resolution``, ``spp``).
     """
     if quality not in QUALITIES:
         raise UserError(f"quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
@@ -166,9 +171,13 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
             raise UserError("the scene library is empty (no manifest in "
                             + ", ".join(map(str, scene_dirs())) + "): is pbrmodels installed with its data?")
     selected = select_manifests(manifests, scenes)
-    if not (selected or previews or fits):
+    if not (selected or previews or fits or measured is not None):
         raise UserError("nothing to report: no scenes, --no-previews and --no-fits")
     check_manifests(selected, manifests, quality)
+    if measured is not None:
+        from pbrmodels.fits.measured_previews import merl_files
+
+        merl_files(measured)  # a missing or empty folder fails before any render
     _say(progress, f"checked {len(selected)} scene manifests")  # after: a bad one gives one line only
     report = Report(out_dir=out_dir, quality=quality)
 
@@ -206,7 +215,15 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
     else:
         report.fit_note = "left out (--no-fits)"
 
-    if not (report.renders or report.previews or report.fits):
+    # ---------------------------------------------------- measured materials
+    if measured is not None:
+        from pbrmodels.fits.measured_previews import measured_previews
+
+        options = {**PREVIEW_SETTINGS[quality], **(measured_options or {})}
+        report.measured = measured_previews(measured, out_dir / "measured", seed=seed, variant=PREVIEW_VARIANT,
+                                            progress=lambda text: _say(progress, text), **options)
+
+    if not (report.renders or report.previews or report.fits or report.measured):
         raise UserError("nothing to report: no scene was rendered, no material preview, no fit")
     report.seconds = time.perf_counter() - start
     write_text(out_dir / "report.json", json.dumps(report_json(report), indent=2))
@@ -347,6 +364,7 @@ def report_json(report: Report) -> dict:
                      if report.halftone else None),
         "fits": report.fits,
         "fit_note": report.fit_note,
+        "measured": report.measured,
     }
 
 
@@ -473,6 +491,10 @@ def page(report: Report) -> str:
                              f"width='420' alt='{e(p.stem)}'></a><figcaption>{e(p.stem)}</figcaption></figure>"
                              for p in report.sweep_plots) + "</div>")
 
+    # ---------------------------------------------------- measured materials
+    if report.measured:
+        out.append(_measured_html(report))
+
     # ---------------------------------------------------- reproduce
     versions = pbrmodels.versions()
     out.append("<h2>Reproduce</h2><p><code>pbrmodels report --out DIR --quality "
@@ -482,6 +504,32 @@ def page(report: Report) -> str:
                + "".join(f"<td>{e(v)}</td>" for v in versions.values()) + "</tr></table>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"
+
+
+def _measured_html(report: Report) -> str:
+    """Each measured material's render beside its fitted models' renders, with ΔE2000."""
+    e = html.escape
+    out = ["<h2 id='measured'>Measured materials beside their fits</h2>",
+           "<p>Each MERL material (<code>merl</code> plugin) in the material preview scene, then every model "
+           "fitted to it on the table's own bins (<code>--sample-set measured</code>, θ &lt; 80°), rendered at "
+           "the same settings; ΔE2000 (mean and 95th percentile) of each fit's render against the measured "
+           "one, and the fit's relative RMS error of f cos θo in BRDF space.</p>"]
+    for m in report.measured:
+        out.append(f"<h3>{e(m['material'])}</h3><p class='meta'><code>{e(m['file'])}</code>, "
+                   f"{m['samples']} bins fitted, {m['spp']} spp.</p><div class='grid'>")
+        width, height = m["resolution"]
+        png = _rel(Path(m["measured"]["png"]), report)
+        out.append(f"<figure><a href='{e(png)}'><img src='{e(png)}' width='{width}' height='{height}' "
+                   f"alt='{e(m['material'])}'></a><figcaption><b>measured</b>MERL table</figcaption></figure>")
+        for f in m["fits"]:
+            png = _rel(Path(f["png"]), report)
+            heat = _rel(Path(f["delta_e_png"]), report)
+            out.append(f"<figure><a href='{e(png)}'><img src='{e(png)}' width='{width}' height='{height}' "
+                       f"alt='{e(f['model'])}'></a><figcaption><b>{e(f['model'])}</b>"
+                       f"ΔE2000 mean {f['delta_e_mean']:.2f}, p95 {f['delta_e_p95']:.2f}<br>"
+                       f"BRDF rel. RMS {f['rms_fitted']:.3f} · <a href='{e(heat)}'>ΔE map</a></figcaption></figure>")
+        out.append("</div>")
+    return "\n".join(out)
 
 
 def _comparison_html(c: ComparisonResult, report: Report) -> str:

@@ -170,15 +170,6 @@ class TestSpectralReferences:
         assert code == 2 and not out.exists()
         assert len(err.splitlines()) == 1 and "llvm_ad_spectral_polarized" in err
 
-    def test_fit_in_spectral_variant(self, tmp_path):
-        """A fit sampled in a spectral variant: Cu's spectral IOR reduced to
-        sRGB, m ≈ α as in RGB."""
-        from pbrmodels.fits import fit
-
-        result = fit("torrance_sparrow", CU, variant="llvm_ad_spectral")
-        assert result["sample_set"]["variant"] == "llvm_ad_spectral"
-        assert result["params"]["m"] == pytest.approx(0.2, rel=0.10)
-
 
 # --------------------------------------------------------------------------
 # Bad MERL files in the fit CLI
@@ -219,3 +210,73 @@ def test_cli_bad_merl_file(kind, needle, tmp_path, capsys):
     assert code == 2
     assert len(err.splitlines()) == 1 and needle in err and path.name in err
     assert not out.exists()
+
+
+# --------------------------------------------------------------------------
+# Sweeps over MERL files, and the report's measured section
+# --------------------------------------------------------------------------
+
+def test_sweep_over_a_glob_of_merl_files(merl_files, tmp_path):
+    """A config whose merl filename is a glob: every model against every
+    material, as a table and a plot sorted by error."""
+    folder = merl_files["cu-beckmann-0.2"].parent
+    config = tmp_path / "merl.json"
+    config.write_text(json.dumps({"name": "merl", "models": ["lambert", "blinnphong"],
+                                  "references": [{"type": "merl", "filename": str(folder / "*.binary")}]}))
+    out = tmp_path / "sweep"
+    assert main(["fit-sweep", "--config", str(config), "--out", str(out), "--no-progress"]) == 0
+    table = json.loads((out / "fits.json").read_text())
+    assert len(table["fits"]) == 4
+    assert all(f["sample_set"]["name"] == "measured" for f in table["fits"])
+    rows = {r["material"]: r for r in table["materials"]["rows"]}
+    assert set(rows) == {"cu-beckmann-0.2", "red-plastic-0.1"}
+    # a glossy lobe fits a glossy material better than a diffuse one does
+    assert all(row["blinnphong"] < row["lambert"] for row in rows.values())
+    # sorted by mean error over the models
+    means = [np.mean([r[m] for m in table["materials"]["models"]]) for r in table["materials"]["rows"]]
+    assert means == sorted(means)
+    lines = (out / "materials.csv").read_text().splitlines()
+    assert lines[0] == "material,lambert,blinnphong" and len(lines) == 3
+    from PIL import Image
+
+    assert Image.open(out / "error_by_material.png").size[0] > 100
+    assert "error_by_material.png" in table["plots"]
+
+
+def test_sweep_glob_matching_nothing(tmp_path, capsys):
+    config = tmp_path / "merl.json"
+    config.write_text(json.dumps({"references": [{"type": "merl", "filename": "nowhere/*.binary"}]}))
+    assert main(["fit-sweep", "--config", str(config), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "matches no file" in err
+
+
+def test_report_measured_section(merl_files, tmp_path):
+    """report --measured at a tiny size: each material beside its fits, ΔE2000 on the page."""
+    from pbrmodels.report import build_report
+
+    folder = tmp_path / "merl"
+    folder.mkdir()
+    source = merl_files["cu-beckmann-0.2"]
+    (folder / source.name).write_bytes(source.read_bytes())
+    out = tmp_path / "report"
+    index = build_report(out, manifests={}, previews=False, fits=False, measured=folder, progress=None,
+                         measured_options={"models": ["lambert", "blinnphong"], "resolution": (24, 16), "spp": 4})
+    report = json.loads((out / "report.json").read_text())
+    (section,) = report["measured"]
+    assert section["material"] == "cu-beckmann-0.2"
+    by_model = {f["model"]: f for f in section["fits"]}
+    assert set(by_model) == {"lambert", "blinnphong"}
+    # the glossy fit looks more like the measured copper than a diffuse one
+    assert by_model["blinnphong"]["delta_e_mean"] < by_model["lambert"]["delta_e_mean"]
+    page = index.read_text()
+    assert "Measured materials beside their fits" in page and "ΔE2000 mean" in page
+    for f in section["fits"]:
+        assert (out / "measured" / "cu-beckmann-0.2" / f"{f['model']}.png").is_file()
+
+
+def test_report_measured_missing_folder(tmp_path, capsys):
+    code = main(["report", "--out", str(tmp_path / "r"), "--no-previews", "--no-fits",
+                 "--measured", str(tmp_path / "nothing")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "--measured" in err

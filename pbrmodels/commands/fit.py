@@ -85,7 +85,8 @@ def run(args) -> int:
     from pbrmodels.atomic import atomic_path, ensure_writable
     from pbrmodels.errors import UserError
     from pbrmodels.fits.fitting import FitWarning, check_has_lobe, check_model, fit
-    from pbrmodels.fits.reference import is_merl, load_bsdf, merl_data, parse_reference
+    from pbrmodels.fits.directions import sample_set
+    from pbrmodels.fits.reference import is_merl, load_bsdf, merl_data, parse_reference, samples_cached
 
     # -- everything a user can get wrong, before any work ---------------------
     check_model(args.model)
@@ -113,7 +114,7 @@ def run(args) -> int:
         ensure_writable(args.verify, directory=True)
     if is_merl(reference):
         merl_data(reference)  # the MERL reader's one-line errors (truncated, wrong header, NaN ...)
-    else:
+    elif not samples_cached(reference, sample_set(args.sample_set or "default", args.max_theta), args.variant):
         check_has_lobe(load_bsdf(reference, args.variant), reference)  # unknown plugin types, bad values
 
     # -- fit ---------------------------------------------------------------------

@@ -17,6 +17,9 @@ def add_arguments(parser):
     parser.add_argument("--no-previews", dest="previews", action="store_false",
                         help="leave out the material previews")
     parser.add_argument("--no-fits", dest="fits", action="store_false", help="leave out the default fits")
+    parser.add_argument("--measured", metavar="DIR",
+                        help="add a section: every MERL file (*.binary) in DIR in the preview scene beside "
+                             "its fitted models, with ΔE2000")
     from pbrmodels.commands._options import add_convergence_options, add_distribution_options
 
     add_convergence_options(parser)
@@ -35,6 +38,7 @@ def run(args) -> int:
     with executor(args) as ex:  # the scenes' render passes run on it
         index = build_report(args.out, quality=args.quality, scenes=args.scene, seed=args.seed,
                              previews=args.previews, fits=args.fits, target_error=args.target_error,
-                             max_spp=args.max_spp, max_time=args.max_time, executor=ex)
+                             max_spp=args.max_spp, max_time=args.max_time, executor=ex,
+                             measured=args.measured)
     print(f"wrote {index}")
     return 0

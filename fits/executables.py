@@ -1,0 +1,152 @@
+"""Compiled solvers kept on disk, so that a warm ``pbrmodels fit`` neither
+traces nor compiles.
+
+JAX's persistent compilation cache (:func:`pbrmodels.fits.cache.enable_jax_compilation_cache`)
+skips XLA's compile but not the tracing and lowering that compute its key,
+which for the batched optimistix solver take longer than the fit itself
+(about 3 s of a 4.6 s ``pbrmodels fit``). This cache stores the compiled
+executable itself (:mod:`jax.experimental.serialize_executable`), keyed by
+everything it depends on: the model, loss and options, the shapes and
+dtypes of the inputs, the versions of JAX, jaxlib, optimistix, equinox and
+lineax, the device and CPU, and the source of the modules that define the
+residuals (:mod:`pbrmodels.fits.solve`, :mod:`~pbrmodels.fits.models`,
+:mod:`~pbrmodels.fits.losses`, :mod:`pbrmodels.reference`). A file that
+cannot be read or loaded is a miss and is written again.
+
+Like the JAX cache it is switched on by the command line
+(:func:`enable`), never by the library; files live in
+``$PBRMODELS_CACHE/executables/`` (default ``~/.cache/pbrmodels``), safe to
+delete at any time.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import pickle
+from pathlib import Path
+
+#: Where executables are stored; ``None`` until :func:`enable`.
+_FOLDER: Path | None = None
+#: Compiled solvers of this process, by key.
+_LOADED: dict = {}
+
+
+def enable(folder: Path | None = None) -> Path | None:
+    """Store and load compiled solvers in ``folder`` (default: the cache
+    folder's ``executables/``). Returns the folder, ``None`` when this JAX
+    cannot reload executables."""
+    global _FOLDER
+    from pbrmodels.fits.cache import cache_dir
+
+    if not _lapack_ready():
+        return None
+    _FOLDER = Path(folder) if folder is not None else cache_dir().parent / "executables"
+    return _FOLDER
+
+
+@functools.lru_cache(maxsize=None)
+def _lapack_ready() -> bool:
+    """Register LAPACK's kernels with XLA, which tracing a solver would do:
+    a reloaded executable calls them without having been traced here."""
+    try:
+        from jax._src.lax.linalg import initialize_lapack
+
+        initialize_lapack()
+        return True
+    except Exception:  # another JAX: no reloading, compile as usual
+        return False
+
+
+@functools.lru_cache(maxsize=None)
+def _environment() -> str:
+    """What a compiled executable depends on besides its inputs."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    import jax
+
+    versions = {}
+    for dist in ("jax", "jaxlib", "optimistix", "equinox", "lineax"):
+        try:
+            versions[dist] = version(dist)
+        except PackageNotFoundError:
+            versions[dist] = "missing"
+    device = jax.devices()[0]
+    sources = hashlib.sha256()
+    root = Path(__file__).resolve().parent
+    import pbrmodels.reference as reference
+
+    files = [root / name for name in ("solve.py", "models.py", "losses.py", "executables.py")]
+    files += sorted(Path(reference.__file__).resolve().parent.glob("*.py"))
+    for path in files:
+        sources.update(path.read_bytes())
+    return json.dumps({"versions": versions, "platform": device.platform, "device": device.device_kind,
+                       "cpu": _cpu_flags(), "sources": sources.hexdigest()}, sort_keys=True)
+
+
+def _cpu_flags() -> str:
+    """The CPU's feature flags (an executable is compiled for them)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith(("flags", "Features")):
+                return hashlib.sha256(line.encode()).hexdigest()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or platform.machine()
+
+
+def _signature(tree) -> str:
+    import jax
+
+    leaves, structure = jax.tree_util.tree_flatten(tree)
+    return json.dumps([str(structure), [(tuple(x.shape), str(x.dtype)) for x in leaves]])
+
+
+def compiled(jitted, name: tuple, *args):
+    """``jitted`` compiled for ``args``: from this process, from disk, or
+    compiled now (and stored when the cache is enabled). ``name`` says what
+    ``jitted`` computes (model, loss, options); the inputs' shapes are added."""
+    key = hashlib.sha256(json.dumps([list(map(str, name)), _signature(args)]).encode()
+                         + _environment().encode()).hexdigest()
+    if key in _LOADED:
+        return _LOADED[key]
+    executable = _load(key, args) if _FOLDER is not None else None
+    if executable is None:
+        executable = jitted.lower(*args).compile()
+        if _FOLDER is not None:
+            _store(key, executable)
+    _LOADED[key] = executable
+    return executable
+
+
+def _load(key: str, args):
+    import jax
+    from jax.experimental import serialize_executable
+
+    path = _FOLDER / f"{key}.bin"
+    try:
+        payload, out_skeleton = pickle.loads(path.read_bytes())
+        in_tree = jax.tree_util.tree_structure((args, {}))
+        out_tree = jax.tree_util.tree_structure(out_skeleton)
+        return serialize_executable.deserialize_and_load(payload, in_tree, out_tree)
+    except Exception:  # missing, truncated, from another JAX: a miss
+        return None
+
+
+def _store(key: str, executable) -> None:
+    import jax
+    from jax.experimental import serialize_executable
+
+    from pbrmodels.atomic import atomic_path
+
+    try:
+        payload, _, out_tree = serialize_executable.serialize(executable)
+        skeleton = jax.tree_util.tree_unflatten(out_tree, [0] * out_tree.num_leaves)
+        _FOLDER.mkdir(parents=True, exist_ok=True)
+        with atomic_path(_FOLDER / f"{key}.bin") as tmp:
+            Path(tmp).write_bytes(pickle.dumps((payload, skeleton)))
+    except Exception:  # not serializable here, or an unwritable folder: compile next time
+        pass
