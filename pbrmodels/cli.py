@@ -116,6 +116,27 @@ def run_command(command: str, work) -> int:
         return 2
 
 
+def _kill_children() -> None:
+    """SIGKILL this process's child processes (Dask workers, multiprocessing's
+    resource tracker): they would outlive it, or print warnings after its
+    last line. Linux only (``/proc``); elsewhere nothing is done."""
+    try:
+        tasks = os.listdir(f"/proc/{os.getpid()}/task")
+    except OSError:
+        return
+    for task in tasks:
+        try:
+            with open(f"/proc/{os.getpid()}/task/{task}/children") as f:
+                children = [int(pid) for pid in f.read().split()]
+        except (OSError, ValueError):
+            continue
+        for pid in children:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+
+
 def _exit_on_signal(label: list[str]):
     """The SIGINT / SIGTERM handler: roll back, one line, ``os._exit(128 + signum)``.
 
@@ -126,6 +147,7 @@ def _exit_on_signal(label: list[str]):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         atomic.abort()  # partial outputs removed; the lock stays taken until exit
+        _kill_children()
         name = signal.Signals(signum).name
         print(f"{label[0]}: interrupted ({name}); no partial output left", file=sys.stderr)
         for stream in (sys.stdout, sys.stderr):

@@ -67,6 +67,7 @@ CASES = [
     ("fit-verify-while-fitting", FIT_VERIFY, "v", signal.SIGINT, {}),
     ("fit-verify-while-rendering", ["fit", "lambert", *FIT_VERIFY[2:]], "v/reference.exr", signal.SIGTERM, {}),
     ("fit-sweep-while-fitting", SWEEP, "s", signal.SIGTERM, {}),
+    ("fit-sweep-on-dask-workers", [*SWEEP, "--workers", "2"], "s", signal.SIGINT, {}),
 ]
 
 
@@ -108,6 +109,7 @@ def test_signal_stops_at_once_and_leaves_nothing(argv, moment, signum, before, t
     try:
         _wait_for(process, tmp_path / moment)
         time.sleep(SETTLE_S)
+        children = _children(process.pid)
         sent = time.monotonic()
         process.send_signal(signum)
         out, err = process.communicate(timeout=30)
@@ -121,3 +123,26 @@ def test_signal_stops_at_once_and_leaves_nothing(argv, moment, signum, before, t
     assert "Traceback" not in err and err.strip().splitlines()[-1].endswith("no partial output left"), err
     assert out == ""
     assert _snapshot(tmp_path) == state, set(_snapshot(tmp_path)) ^ set(state)
+    assert err.count("interrupted") == 1, err  # and nothing after it (no warning of a Dask worker)
+    deadline = time.monotonic() + STOP_LIMIT_S
+    while any(_running(pid) for pid in children) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [pid for pid in children if _running(pid)], "child processes outlived the command"
+
+
+def _children(pid: int) -> list[int]:
+    """The child processes of ``pid`` (Dask workers, multiprocessing's resource tracker)."""
+    found = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            found += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return found
+
+
+def _running(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except OSError:
+        return False
