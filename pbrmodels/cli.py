@@ -20,8 +20,10 @@ once so that a new command gets it by being listed in :data:`COMMANDS`:
 * SIGINT and SIGTERM stop the command at once, even inside a long
   ``mi.render`` or JAX call: the command runs in a worker thread while the
   main thread waits; on a signal the main thread rolls the transaction back
-  (:func:`pbrmodels.atomic.abort`), prints one line and ends the process
-  with ``os._exit(130)`` (SIGINT) or ``143`` (SIGTERM).
+  (:func:`pbrmodels.atomic.abort`), kills its child processes (Dask
+  workers), prints one line and ends the process with ``os._exit(130)``
+  (SIGINT) or ``143`` (SIGTERM). The handler is re-installed every 20 ms,
+  since each ``mi.render`` installs Mitsuba's own SIGINT handler.
 """
 
 from __future__ import annotations
