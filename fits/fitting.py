@@ -12,6 +12,7 @@ A result is a JSON-ready dictionary (see :func:`fit_references`).
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 
@@ -308,6 +309,14 @@ HOW_TO_READ = {
 }
 
 
+@functools.lru_cache(maxsize=None)
+def _jitted_brdf(fit_model: FitModel):
+    """``fit_model.brdf`` jitted: one kernel, not one compilation per operation."""
+    import jax
+
+    return jax.jit(fit_model.brdf)
+
+
 def reflected_light_error(fit_model, params: dict, rho: np.ndarray, data, directions: DirectionSet,
                           max_theta_deg: float) -> float:
     """How much more or less light the fitted model reflects than the
@@ -319,7 +328,8 @@ def reflected_light_error(fit_model, params: dict, rho: np.ndarray, data, direct
 
     inside = shared_inside(directions, max_theta_deg) & np.all(np.isfinite(rho), axis=1)
     p = {k: jnp.asarray(v) for k, v in params.items()}
-    f = np.asarray(fit_model.brdf(p, jnp.asarray(directions.wi[inside]), jnp.asarray(directions.wo[inside]), data))
+    f = np.asarray(_jitted_brdf(fit_model)(p, jnp.asarray(directions.wi[inside]), jnp.asarray(directions.wo[inside]),
+                                           data))
     w = (directions.weight * directions.cos_theta_o)[inside][:, None]
     theta = directions.theta_i[inside]
     # Incident directions: the set's own θi, or 1° bands where every pair has
