@@ -255,6 +255,19 @@ def measured_case(repeats: int) -> None:
             t0 = time.perf_counter()
             residual_np(flat0).block_until_ready()
             t_residual = time.perf_counter() - t0
+        numpy_note = ""
+        if name == "blinnphong":
+            # SciPy as a SciPy user would run it: the residuals transcribed in NumPy
+            fun = NumpyResiduals(shared_data(d), rho)
+            t_numpy = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                sol_np = least_squares(fun, np.array([np.log(MEASURED_STARTS[name])]), method="lm",
+                                       xtol=1e-7, ftol=1e-10)
+                t_numpy.append(time.perf_counter() - t0)
+            numpy_note = (f"; SciPy on the NumPy transcription {statistics.median(t_numpy):.2f} s "
+                          f"(ratio {statistics.median(t_numpy) / statistics.median(t_jax):.2f} ×, "
+                          f"n {float(np.exp(sol_np.x[0])):.5g})")
         shape_key = model.shape
         jax_value = float(np.exp(np.asarray(y_jax[f"log_{shape_key}"])))
         scipy_value = float(np.exp(unravel(jnp.asarray(sol.x))[f"log_{shape_key}"]))
@@ -263,7 +276,7 @@ def measured_case(repeats: int) -> None:
               f"LM from {shape_key} = {MEASURED_STARTS[name]:g}: JAX/optimistix {j:6.2f} s "
               f"({int(steps)} steps; compile {t_compile:.0f} s), SciPy {sp:6.2f} s ({sol.nfev} residual "
               f"evaluations of {1e3 * t_residual:.0f} ms), ratio SciPy / JAX {sp / j:5.2f} ×; "
-              f"{shape_key} {jax_value:.5g} vs {scipy_value:.5g} (medians of {repeats}, alternated)")
+              f"{shape_key} {jax_value:.5g} vs {scipy_value:.5g} (medians of {repeats}, alternated){numpy_note}")
 
 
 def main() -> None:
