@@ -385,17 +385,17 @@ def main() -> None:
     jax_times, scipy_times, scipy_n = [], [], []
     for b in range(args.scipy_fits):
         fun = NumpyResiduals(shared_np, rhos[b])
-        with jax.enable_x64(True):
+        with jax.enable_x64(True):  # the JAX side runs in float64, as compiled above
             r_jax = np.asarray(residuals(y0, problem(rho_j[b])))
-        np.testing.assert_allclose(fun(np.array([np.log(START_N)])), r_jax, rtol=1e-9, atol=1e-12)
-        jax.block_until_ready(single(y0, rho_j[b]))
-        for _ in range(args.repeats):
-            start = time.perf_counter()
+            np.testing.assert_allclose(fun(np.array([np.log(START_N)])), r_jax, rtol=1e-9, atol=1e-12)
             jax.block_until_ready(single(y0, rho_j[b]))
-            jax_times.append(time.perf_counter() - start)
-            start = time.perf_counter()
-            sol = least_squares(fun, np.array([np.log(START_N)]), method="lm", xtol=1e-7, ftol=1e-10)
-            scipy_times.append(time.perf_counter() - start)
+            for _ in range(args.repeats):
+                start = time.perf_counter()
+                jax.block_until_ready(single(y0, rho_j[b]))
+                jax_times.append(time.perf_counter() - start)
+                start = time.perf_counter()
+                sol = least_squares(fun, np.array([np.log(START_N)]), method="lm", xtol=1e-7, ftol=1e-10)
+                scipy_times.append(time.perf_counter() - start)
         scipy_n.append(float(np.exp(sol.x[0])))
     t_scipy = statistics.median(scipy_times)
     t_single = statistics.median(jax_times)
