@@ -113,13 +113,54 @@ def compiled(jitted, name: tuple, *args):
                          + _environment().encode()).hexdigest()
     if key in _LOADED:
         return _LOADED[key]
-    executable = _load(key, args) if _FOLDER is not None else None
-    if executable is None:
-        executable = jitted.lower(*args).compile()
+    loaded = _load(key, args) if _FOLDER is not None else None
+    if loaded is None:
+        executable = _compile(jitted, args)
         if _FOLDER is not None:
             _store(key, executable)
-    _LOADED[key] = executable
-    return executable
+        _LOADED[key] = executable
+        return executable
+    return _Checked(key, loaded, jitted, args)
+
+
+def _compile(jitted, args):
+    """Compile ``jitted`` for ``args``. With the disk cache on, JAX's own
+    persistent cache is bypassed: an executable that JAX itself reloaded
+    from its cache serializes without some of its functions (measured: the
+    reloaded copy then fails with ``NOT_FOUND: Function ... not found``)."""
+    import jax
+
+    if _FOLDER is None:
+        return jitted.lower(*args).compile()
+    previous = jax.config.jax_enable_compilation_cache
+    jax.config.update("jax_enable_compilation_cache", False)
+    try:
+        return jitted.lower(*args).compile()
+    finally:
+        jax.config.update("jax_enable_compilation_cache", previous)
+
+
+class _Checked:
+    """An executable loaded from disk, trusted only once it has run: if the
+    first call fails (a file from a broken or foreign build), the file is
+    deleted, the solver compiled afresh and stored again, and the call
+    repeated."""
+
+    def __init__(self, key, executable, jitted, args):
+        self.key, self.executable, self.jitted, self.args = key, executable, jitted, args
+
+    def __call__(self, *call_args):
+        import jax
+
+        try:
+            out = jax.block_until_ready(self.executable(*call_args))
+        except Exception:  # noqa: BLE001 - any failure of a reloaded executable is a cache miss
+            (_FOLDER / f"{self.key}.bin").unlink(missing_ok=True)
+            self.executable = _compile(self.jitted, self.args)
+            _store(self.key, self.executable)
+            out = self.executable(*call_args)
+        _LOADED[self.key] = self.executable
+        return out
 
 
 def _load(key: str, args):
