@@ -65,7 +65,10 @@ CASES = [
      {"r/index.html": "the previous page", "r/report.json": "{}",
       "r/scenes/tiny_box/direct.exr": "the previous image: replaced, then restored"}),
     ("fit-verify-while-fitting", FIT_VERIFY, "v", signal.SIGINT, {}),
-    ("fit-verify-while-rendering", ["fit", "lambert", *FIT_VERIFY[2:]], "v/reference.exr", signal.SIGTERM, {}),
+    # 2048 spp: the fit's own render must still be running 0.15 s after the reference's EXR appears
+    # (at 128 spp an idle machine finished the command first, and the signal met Python's default)
+    ("fit-verify-while-rendering", ["fit", "lambert", *FIT_VERIFY[2:-5], "--verify-spp", "2048",
+                                    *FIT_VERIFY[-3:]], "v/reference.exr", signal.SIGTERM, {}),
     ("fit-sweep-while-fitting", SWEEP, "s", signal.SIGTERM, {}),
     ("fit-sweep-on-dask-workers", [*SWEEP, "--workers", "2"], "s", signal.SIGINT, {}),
 ]
