@@ -41,3 +41,27 @@ def _fresh_energy_warnings():
     from pbrmodels.plugins import params
 
     params._WARNED.clear()
+
+
+@pytest.fixture(scope="module")
+def isolated_fit_cache(tmp_path_factory):
+    """A fresh sample cache for one module, and no process-wide JAX
+    compilation cache (the CLI turns one on; called in-process it would
+    outlive the module's tests)."""
+    from pbrmodels.fits import cache
+
+    patch = pytest.MonkeyPatch()
+    patch.setenv("PBRMODELS_CACHE", str(tmp_path_factory.mktemp("fit-cache")))
+    patch.setattr(cache, "enable_jax_compilation_cache", lambda: None)
+    yield
+    patch.undo()
+
+
+def pytest_configure(config):
+    """The whole run caches fits and compiled solvers in a folder of its own,
+    never in the user's ``~/.cache/pbrmodels``: results cannot depend on what
+    earlier runs or other checkouts left there (subprocesses inherit it)."""
+    import os
+    import tempfile
+
+    os.environ["PBRMODELS_CACHE"] = tempfile.mkdtemp(prefix="pbrmodels-test-cache-")

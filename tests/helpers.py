@@ -10,15 +10,7 @@ import numpy as np
 
 import pbrmodels.reference as ref
 from pbrmodels.ior import conductor_rgb
-
-
-def random_directions(rng, count: int, *, upper: bool = False) -> np.ndarray:
-    """Uniform directions on the sphere (or upper hemisphere), float32."""
-    v = rng.normal(size=(count, 3))
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
-    if upper:
-        v[:, 2] = np.abs(v[:, 2])
-    return v.astype(np.float32)
+from pbrmodels.validation.evaluate import random_directions  # noqa: F401 - one implementation, re-exported for the tests
 
 
 def _si(wi: np.ndarray):

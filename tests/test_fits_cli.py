@@ -19,17 +19,7 @@ PLASTIC = {"type": "roughplastic", "distribution": "beckmann", "alpha": 0.1,
            "diffuse_reflectance": {"type": "rgb", "value": [0.35, 0.12, 0.08]}}
 
 
-@pytest.fixture(scope="module", autouse=True)
-def isolated_cache(tmp_path_factory):
-    """A fresh sample cache, and no process-wide JAX compilation cache
-    (the CLI turns one on; in-process it would outlive these tests)."""
-    from pbrmodels.fits import cache
-
-    patch = pytest.MonkeyPatch()
-    patch.setenv("PBRMODELS_CACHE", str(tmp_path_factory.mktemp("fit-cache")))
-    patch.setattr(cache, "enable_jax_compilation_cache", lambda: None)
-    yield
-    patch.undo()
+pytestmark = pytest.mark.usefixtures("isolated_fit_cache")
 
 
 def run_cli(argv, capsys):
