@@ -44,7 +44,6 @@ from dataclasses import dataclass, field
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from pbrmodels.fits import executables
 from pbrmodels.fits.directions import DirectionSet
@@ -251,6 +250,8 @@ def make_residuals(model: FitModel, loss: str, conserve_energy: bool = False):
 
 def lm_solver():
     """The Levenberg–Marquardt solver every fit uses."""
+    import optimistix as optx  # here, not at import: a warm fit runs a stored executable without it
+
     return optx.LevenbergMarquardt(rtol=RTOL, atol=ATOL, norm=optx.rms_norm)
 
 
@@ -292,10 +293,12 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
     best result (phase 4), so the fit is the full set's while the search
     for starting points costs a fraction of it."""
     full_params, residuals = make_residuals(model, loss, conserve_energy)
-    solver = lm_solver()
     grid = _shape_grid(model)
 
     def polish(y0, args):
+        import optimistix as optx  # traced only when the solver is compiled
+
+        solver = lm_solver()
         scale = unknown_scales(residuals, y0, args)
         sol = optx.least_squares(scaled(residuals, scale), solver, jax.tree.map(jnp.multiply, y0, scale),
                                  args=args, max_steps=max_steps, throw=False)
