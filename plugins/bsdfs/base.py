@@ -22,6 +22,20 @@ from pbrmodels.plugins import physics
 from pbrmodels.plugins.params import check_updated, check_updated_texture, texture, warn_energy_gain
 
 
+def reflection_sample(wo, value, pdf, active, component, sampled_type):
+    """``(bs, weight)`` as ``BSDF.sample`` returns them for a reflection
+    ``wo`` whose ``eval_pdf`` gave ``value`` (f·cos θo) and ``pdf``: the
+    sample is active only where the pdf is positive, weight = value / pdf."""
+    active = active & (pdf > 0)
+    bs = dr.zeros(mi.BSDFSample3f)
+    bs.wo = wo
+    bs.pdf = dr.select(active, pdf, 0.0)
+    bs.eta = 1.0
+    bs.sampled_component = component
+    bs.sampled_type = sampled_type
+    return bs, dr.select(active, value / dr.select(active, pdf, 1.0), 0.0)
+
+
 class EmpiricalBSDF:
     """Mixin holding the shared BSDF logic; registration makes it a subclass
     of the active variant's ``mi.BSDF`` (see :mod:`pbrmodels.plugins.variant_class`)."""
@@ -94,17 +108,10 @@ class EmpiricalBSDF:
         glossy = sample1 < p_g
         wo = dr.select(glossy, self.lobe_sample(si, sample2), mi.warp.square_to_cosine_hemisphere(sample2))
         value, pdf = self.eval_pdf(ctx, si, wo, active)
-        active = active & (pdf > 0)
-
-        bs = dr.zeros(mi.BSDFSample3f)
-        bs.wo = wo
-        bs.pdf = dr.select(active, pdf, 0.0)
-        bs.eta = 1.0
-        bs.sampled_component = dr.select(glossy, mi.UInt32(1), mi.UInt32(0))
-        bs.sampled_type = dr.select(glossy, mi.UInt32(+mi.BSDFFlags.GlossyReflection),
-                                    mi.UInt32(+mi.BSDFFlags.DiffuseReflection))
-        weight = dr.select(active, value / dr.select(active, pdf, 1.0), 0.0)
-        return bs, weight
+        return reflection_sample(wo, value, pdf, active,
+                                 component=dr.select(glossy, mi.UInt32(1), mi.UInt32(0)),
+                                 sampled_type=dr.select(glossy, mi.UInt32(+mi.BSDFFlags.GlossyReflection),
+                                                        mi.UInt32(+mi.BSDFFlags.DiffuseReflection)))
 
     def eval_diffuse_reflectance(self, si, active=True):
         return self.m_kd.eval(si, active)

@@ -12,6 +12,7 @@ import numpy as np
 
 from pbrmodels import measured
 from pbrmodels.plugins import physics
+from pbrmodels.plugins.bsdfs.base import reflection_sample
 
 #: interpolation name → Dr.Jit filter mode of the table
 INTERPOLATIONS = {"nearest": dr.FilterMode.Nearest, "linear": dr.FilterMode.Linear}
@@ -425,16 +426,8 @@ class Merl:
         lobe = sample1 < self.m_lobe_probability
         wo = dr.select(lobe, self.lobe_sample(si.wi, sample2), mi.warp.square_to_cosine_hemisphere(sample2))
         value, pdf = self.eval_pdf(ctx, si, wo, active)
-        active = active & (pdf > 0)
-
-        bs = dr.zeros(mi.BSDFSample3f)
-        bs.wo = wo
-        bs.pdf = dr.select(active, pdf, 0.0)
-        bs.eta = 1.0
-        bs.sampled_component = mi.UInt32(0)
-        bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
-        weight = dr.select(active, value / dr.select(active, pdf, 1.0), 0.0)
-        return bs, weight
+        return reflection_sample(wo, value, pdf, active, component=mi.UInt32(0),
+                                 sampled_type=mi.UInt32(+mi.BSDFFlags.GlossyReflection))
 
     # ------------------------------------------------------------ parameters
 
