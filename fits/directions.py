@@ -250,7 +250,7 @@ def measured_directions(max_theta_deg: float = 80.0) -> DirectionSet:
     from pbrmodels import measured
 
     limit = np.cos(np.radians(max_theta_deg))
-    wi, wo = measured.directions_from_half_diff(*measured.bin_centres())
+    wi, wo = measured.bin_centre_directions()  # = directions_from_half_diff(*bin_centres()), bit for bit
     keep = np.flatnonzero((wi[:, 2] > limit) & (wo[:, 2] > limit))
     weight = measured.bin_solid_angles().reshape(-1)[keep]
     wi, wo = wi[keep], wo[keep]
