@@ -3,8 +3,11 @@
 One ``.npz`` file per (reference, variant, sample set name and version,
 Mitsuba version), named by the SHA-256 of those four in canonical JSON, under
 ``$PBRMODELS_CACHE`` (default ``$XDG_CACHE_HOME/pbrmodels`` or
-``~/.cache/pbrmodels``) in ``references/``. Files are written atomically;
-an unreadable or mismatched file counts as a miss and is overwritten.
+``~/.cache/pbrmodels``) in ``references/``, and beside them one small
+``.json`` file per (reference, variant, Mitsuba version) with the Fresnel
+term a Torrance–Sparrow fit borrows (:func:`load_record`), so that a warm
+fit does not load Mitsuba at all. Files are written atomically; an
+unreadable or mismatched file counts as a miss and is overwritten.
 """
 
 from __future__ import annotations
@@ -66,6 +69,28 @@ def store(key: str, f: np.ndarray, reference: dict, variant: str, sample_set: st
         with atomic_path(folder / f"{key}.npz") as tmp:
             np.savez(tmp, f=np.asarray(f, dtype=np.float64),
                      meta=json.dumps({"reference": reference, "variant": variant, "sample_set": sample_set}))
+    except OSError:
+        pass
+
+
+def load_record(key: str) -> dict | None:
+    """The small JSON record cached for ``key`` (see :func:`store_record`), or ``None``."""
+    try:
+        record = json.loads((cache_dir() / f"{key}.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) else None
+
+
+def store_record(key: str, record: dict) -> None:
+    """Cache a small JSON-serializable ``record`` for ``key``; an unwritable cache is skipped."""
+    from pbrmodels.atomic import atomic_path
+
+    folder = cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with atomic_path(folder / f"{key}.json") as tmp:
+            Path(tmp).write_text(json.dumps(record, sort_keys=True))
     except OSError:
         pass
 

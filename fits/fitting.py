@@ -12,7 +12,6 @@ A result is a JSON-ready dictionary (see :func:`fit_references`).
 
 from __future__ import annotations
 
-import functools
 import time
 import warnings
 
@@ -194,7 +193,7 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
                                  sampling_variant(references[i], variant), directions)
             results[i]["sample_set"]["samples"] = _samples(sampled[i][0], directions, max_theta_deg)
             results[i]["fit_quality"]["reflected_light_error"] = reflected_light_error(
-                fit_model, solution.params, sampled[i][0], sampled[i][1], directions, max_theta_deg)
+                solution.f, sampled[i][0], directions, max_theta_deg)
     failed = [r for r in results if not r["converged"]]
     if failed:
         warnings.warn(f"{len(failed)} of {len(results)} {model} fits did not converge "
@@ -309,27 +308,19 @@ HOW_TO_READ = {
 }
 
 
-@functools.lru_cache(maxsize=None)
-def _jitted_brdf(fit_model: FitModel):
-    """``fit_model.brdf`` jitted: one kernel, not one compilation per operation."""
-    import jax
-
-    return jax.jit(fit_model.brdf)
-
-
-def reflected_light_error(fit_model, params: dict, rho: np.ndarray, data, directions: DirectionSet,
-                          max_theta_deg: float) -> float:
+def reflected_light_error(f: np.ndarray, rho: np.ndarray, directions: DirectionSet, max_theta_deg: float) -> float:
     """How much more or less light the fitted model reflects than the
     reference: for each incident direction θi of the set, the relative
     difference |a_fit − a_ref| / a_ref of a(θi) = ∫ f cos θo dωo over the
     fitted θo (the set's quadrature weights), averaged over θi and R, G, B.
-    Insensitive to the lobe's exact shape, which the L2 figures weigh heavily."""
-    import jax.numpy as jnp
+    Insensitive to the lobe's exact shape, which the L2 figures weigh heavily.
 
+    ``f`` and ``rho`` are the fitted and the reference BRDF at every pair of
+    ``directions``, (N, 3) (the solver returns ``f``: :attr:`Solution.f`);
+    pairs where ``rho`` is NaN (not measured) are left out.
+    """
     inside = shared_inside(directions, max_theta_deg) & np.all(np.isfinite(rho), axis=1)
-    p = {k: jnp.asarray(v) for k, v in params.items()}
-    f = np.asarray(_jitted_brdf(fit_model)(p, jnp.asarray(directions.wi[inside]), jnp.asarray(directions.wo[inside]),
-                                           data))
+    f = np.asarray(f)[inside]
     w = (directions.weight * directions.cos_theta_o)[inside][:, None]
     theta = directions.theta_i[inside]
     # Incident directions: the set's own θi, or 1° bands where every pair has

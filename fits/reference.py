@@ -55,21 +55,13 @@ _MODES = ("spectral_polarized", "mono_polarized", "spectral", "mono", "rgb")
 WAVELENGTHS = tuple(float(w) for w in range(360, 831, 5))
 
 
-def parse_reference(text: str) -> dict:
-    """A reference from the CLI: inline JSON or ``@file.json``."""
-    source = "reference"
-    if text.startswith("@"):
-        path = Path(text[1:])
-        source = str(path)
-        try:
-            text = path.read_text()
-        except OSError as error:
-            raise UserError(f"cannot read reference file {str(path)!r}: {error.strerror or error}") from None
-    try:
-        reference = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise UserError(f"{source}: malformed JSON ({error.msg} at line {error.lineno} column {error.colno})") from None
-    return check_reference(reference)
+def parse_reference(text: str, option: str = "--reference") -> dict:
+    """A reference from the CLI: inline JSON or ``@file.json``
+    (:func:`pbrmodels.jsonarg.parse_json_argument`, messages naming
+    ``option``), then :func:`check_reference`."""
+    from pbrmodels.jsonarg import parse_json_argument
+
+    return check_reference(parse_json_argument(text, option))
 
 
 def check_reference(reference) -> dict:
@@ -405,6 +397,19 @@ def reference_fresnel(reference: dict, variant: str = DEFAULT_VARIANT) -> Fresne
     """
     if is_merl(reference) or reference.get("type") in SPECTRAL_ONLY:
         return Fresnel("none")  # a table has no Fresnel term to borrow
+    key = cache.reference_key(reference, variant, "fresnel")
+    record = cache.load_record(key)
+    if record is not None and record.get("kind") in ("conductor", "dielectric", "none"):
+        return Fresnel(record["kind"], tuple(record.get("eta", ())), tuple(record.get("k", ())),
+                       record.get("plugin"))
+    fresnel = _mitsuba_fresnel(reference, variant)
+    cache.store_record(key, {"kind": fresnel.kind, "eta": list(fresnel.eta), "k": list(fresnel.k),
+                             "plugin": fresnel.plugin})
+    return fresnel
+
+
+def _mitsuba_fresnel(reference: dict, variant: str) -> Fresnel:
+    """:func:`reference_fresnel` from the BSDF Mitsuba loads (no cache)."""
     import mitsuba as mi
 
     from pbrmodels.ior import conductor_rgb

@@ -85,7 +85,8 @@ class Solution:
     ``relative_error`` has ``rms`` and ``max`` lists per channel over the
     whole sample set (see :func:`relative_errors`), ``relative_error_fitted``
     the same over the directions the loss saw; ``starts`` the shape value,
-    loss and convergence of every LM run.
+    loss and convergence of every LM run; ``f`` the fitted model's BRDF at
+    every pair of the set, (N, 3) (0 where the reference has no sample).
     """
 
     params: dict
@@ -95,6 +96,7 @@ class Solution:
     relative_error: dict
     relative_error_fitted: dict
     starts: list = field(default_factory=list)
+    f: np.ndarray | None = None
 
 
 def relative_errors(f, rho, cos_o, weight):
@@ -346,6 +348,7 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
                                              jnp.where(inside[:, None], problem["rho"], 0.0),
                                              shared["cos_o"], weights)
         return {"params": best_p, "loss": loss_value, "ok": ok, "steps": steps, "rms": rms, "max": worst,
+                "f": jnp.where(sampled[:, None] > 0, f, 0.0),
                 "rms_fitted": rms_fit, "max_fitted": worst_fit,
                 "starts": starts, "start_losses": start_losses, "start_ok": start_ok}
 
@@ -417,11 +420,12 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
             if progress is not None:
                 progress(min(count, lo + chunk) - lo)
     out = jax.tree.map(lambda *xs: np.concatenate(xs)[:count], *outputs)
-    return [_solution(out, b) for b in range(count)]
+    return [_solution(out, b, len(directions)) for b in range(count)]
 
 
-def _solution(out: dict, b: int) -> Solution:
+def _solution(out: dict, b: int, pairs: int) -> Solution:
     return Solution(
+        f=np.broadcast_to(out["f"][b][:pairs], (pairs, 3)),
         params={k: np.asarray(v[b]) for k, v in out["params"].items()},
         loss=float(out["loss"][b]),
         converged=bool(out["ok"][b]) and bool(np.isfinite(out["loss"][b])),

@@ -19,13 +19,24 @@ import numpy as np
 
 @functools.lru_cache(maxsize=None)
 def conductor_materials() -> tuple[str, ...]:
-    """Names Mitsuba accepts as conductor ``material`` (plus ``"none"``)."""
-    import mitsuba as mi
-
-    folder = os.path.join(os.path.dirname(mi.__file__), "data", "ior")
+    """Names Mitsuba accepts as conductor ``material`` (plus ``"none"``):
+    the IOR files of the installed Mitsuba, found without importing it (a
+    warm ``pbrmodels fit`` need not load Mitsuba at all)."""
+    folder = os.path.join(_mitsuba_folder(), "data", "ior")
     names = sorted(f[: -len(".eta.spd")] for f in os.listdir(folder) if f.endswith(".eta.spd")
                    and os.path.exists(os.path.join(folder, f.replace(".eta.", ".k."))))
     return tuple(names) + ("none",)
+
+
+def _mitsuba_folder() -> str:
+    import importlib.util
+
+    spec = importlib.util.find_spec("mitsuba")
+    if spec is not None and spec.submodule_search_locations:
+        return list(spec.submodule_search_locations)[0]
+    import mitsuba as mi
+
+    return os.path.dirname(mi.__file__)
 
 
 def check_conductor_material(material: str, owner: str = "material") -> str:
