@@ -17,7 +17,7 @@ from pbrmodels.atomic import ensure_writable, transactional, write_text
 from pbrmodels.errors import UserError
 from pbrmodels.exr import write_exr
 from pbrmodels.imaging import contact_sheet, write_png
-from pbrmodels.render import SceneRecipe, render_converged
+from pbrmodels.render import SceneRecipe, _ProgressBar, render_converged
 from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
 
 
@@ -32,21 +32,28 @@ def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[in
     output folder is checked for writability before anything is rendered.
     ``executor`` (:mod:`pbrmodels.distributed`) runs the render passes, the
     scene sent as a :class:`~pbrmodels.render.SceneRecipe`; in-process by default.
+    ``progress`` receives one line per material; when it is the report's
+    bar (:func:`pbrmodels.report.progress_bar`), each material is one step
+    of it and the passes of its render show in the bar's description.
     """
-    materials = PREVIEW_MATERIALS if materials is None else materials
+    materials = preview_materials(materials)
     if not materials:
         raise UserError("no materials to render")
     out_dir = ensure_writable(out_dir, directory=True)
     import pbrmodels
 
     pbrmodels.set_variant(variant)  # before building scenes: transforms need a variant
+    bar = progress if isinstance(progress, _ProgressBar) else None  # a plain stream gets lines only
     results: dict[str, dict] = {}
     tiles, labels = [], []
     for i, (name, bsdf) in enumerate(materials.items(), 1):
         start = time.perf_counter()
         scene = (SceneRecipe.of(material_preview, bsdf=bsdf, resolution=list(resolution))
                  if executor is not None and executor.distributed else material_preview(bsdf, resolution))
-        result = render_converged(scene, spp=spp, seed=seed, variant=variant, executor=executor)
+        if bar:
+            bar.describe(f"preview {name}")
+        result = render_converged(scene, spp=spp, seed=seed, variant=variant, executor=executor,
+                                  progress=bar, label=f"preview {name}")
         image, meta = result.image, result.metadata
         meta = {"scene": "material_preview", "plugin": bsdf["type"], "parameters": bsdf, **meta}
         exr = write_exr(out_dir / f"{name}.exr", image, meta, layers=result.layers or None)  # + stderr layer
@@ -56,9 +63,17 @@ def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[in
         labels.append(f"{name}  {_short(bsdf)}")
         if progress:
             print(f"[{i}/{len(materials)}] {name}: {time.perf_counter() - start:.1f} s -> {exr}", file=progress)
+        if bar:
+            bar.step()
     write_png(out_dir / "contact_sheet.png", contact_sheet(tiles, labels, columns=3))
     write_text(out_dir / "previews.json", json.dumps(results, indent=2))
     return results
+
+
+def preview_materials(materials: dict | None = None) -> dict:
+    """The materials :func:`render_previews` renders: ``materials``, or
+    :data:`~pbrmodels.scenes.PREVIEW_MATERIALS` when it is ``None``."""
+    return PREVIEW_MATERIALS if materials is None else materials
 
 
 def _short(bsdf: dict) -> str:

@@ -178,50 +178,76 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
         from pbrmodels.fits.measured_previews import merl_files
 
         merl_files(measured)  # a missing or empty folder fails before any render
-    _say(progress, f"checked {len(selected)} scene manifests")  # after: a bad one gives one line only
+    preview_settings = {**PREVIEW_SETTINGS[quality], **(preview_options or {})}
+    scene_renders = sum(len(m.renders) for m in selected)
+    from pbrmodels.preview import preview_materials
+
+    preview_renders = len(preview_materials(preview_settings.get("materials"))) if previews else 0
+    _say(progress, f"checked {len(selected)} scene manifests: {scene_renders} scene renders and "
+                   f"{preview_renders} material previews to render")  # after: a bad one gives one line only
     report = Report(out_dir=out_dir, quality=quality)
+    bar = progress_bar(progress, scene_renders + preview_renders, fits=fits, measured=measured is not None)
+    log = bar or progress  # lines printed above the bar
+    try:
+        # ------------------------------------------------ scenes
+        for manifest in selected:
+            for render in manifest.renders:
+                if bar:
+                    bar.describe(f"{manifest.name} [{render.label}]")
+                result = render_one(manifest, render, out_dir, quality, seed, log,
+                                    {"target_error": target_error, "max_spp": max_spp, "max_time": max_time},
+                                    executor)
+                report.renders[(manifest.name, render.label)] = result
+                if bar:
+                    bar.step()
+        for manifest in selected:
+            for c in manifest.compare:
+                report.comparisons.append(compare_one(manifest, c, manifests, report.renders, out_dir))
 
-    # ---------------------------------------------------- scenes
-    for manifest in selected:
-        for render in manifest.renders:
-            result = render_one(manifest, render, out_dir, quality, seed, progress,
-                                {"target_error": target_error, "max_spp": max_spp, "max_time": max_time}, executor)
-            report.renders[(manifest.name, render.label)] = result
-    for manifest in selected:
-        for c in manifest.compare:
-            report.comparisons.append(compare_one(manifest, c, manifests, report.renders, out_dir))
+        # ------------------------------------------------ material previews
+        if previews:
+            from pbrmodels.preview import render_previews
 
-    # ---------------------------------------------------- material previews
-    if previews:
-        from pbrmodels.preview import render_previews
+            options = preview_settings
+            _say(log, f"material previews: {options['spp']} spp, {options['resolution'][0]}×{options['resolution'][1]}")
+            report.previews = render_previews(out_dir / "previews", variant=PREVIEW_VARIANT, seed=seed,
+                                              progress=log, executor=executor, **options)
+        else:
+            report.preview_note = "left out (--no-previews)"
 
-        options = {**PREVIEW_SETTINGS[quality], **(preview_options or {})}
-        _say(progress, f"material previews: {options['spp']} spp, {options['resolution'][0]}×{options['resolution'][1]}")
-        report.previews = render_previews(out_dir / "previews", variant=PREVIEW_VARIANT, seed=seed,
-                                          progress=progress, executor=executor, **options)
-    else:
-        report.preview_note = "left out (--no-previews)"
+        # ------------------------------------------------ halftoning
+        if report.previews:
+            _say(log, "halftoning a material preview")
+            if bar:
+                bar.describe("halftoning")
+            report.halftone = halftone_section(report.previews, out_dir / "halftone")
 
-    # ---------------------------------------------------- halftoning
-    if report.previews:
-        _say(progress, "halftoning a material preview")
-        report.halftone = halftone_section(report.previews, out_dir / "halftone")
+        # ------------------------------------------------ fits
+        if fits:
+            _say(log, "default fits")
+            if bar:
+                bar.describe("default fits")
+            report.fits, report.fit_note = default_fit_rows(quality)
+            report.sweep_plots = copy_sweep_plots(out_dir / "fits")
+            if bar:
+                bar.step()
+        else:
+            report.fit_note = "left out (--no-fits)"
 
-    # ---------------------------------------------------- fits
-    if fits:
-        _say(progress, "default fits")
-        report.fits, report.fit_note = default_fit_rows(quality)
-        report.sweep_plots = copy_sweep_plots(out_dir / "fits")
-    else:
-        report.fit_note = "left out (--no-fits)"
+        # ------------------------------------------------ measured materials
+        if measured is not None:
+            from pbrmodels.fits.measured_previews import measured_previews
 
-    # ---------------------------------------------------- measured materials
-    if measured is not None:
-        from pbrmodels.fits.measured_previews import measured_previews
-
-        options = {**PREVIEW_SETTINGS[quality], **(measured_options or {})}
-        report.measured = measured_previews(measured, out_dir / "measured", seed=seed, variant=PREVIEW_VARIANT,
-                                            progress=lambda text: _say(progress, text), **options)
+            if bar:
+                bar.describe("measured materials")
+            options = {**PREVIEW_SETTINGS[quality], **(measured_options or {})}
+            report.measured = measured_previews(measured, out_dir / "measured", seed=seed, variant=PREVIEW_VARIANT,
+                                                progress=lambda text: _say(log, text), **options)
+            if bar:
+                bar.step()
+    finally:
+        if bar:
+            bar.close()  # on a terminal, an error or the last line starts on a line of its own
 
     if not (report.renders or report.previews or report.fits or report.measured):
         raise UserError("nothing to report: no scene was rendered, no material preview, no fit")
@@ -230,6 +256,49 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
     index = write_text(out_dir / "index.html", page(report))
     _say(progress, f"report written in {report.seconds:.0f} s: {index}")
     return index
+
+
+def progress_bar(progress, renders: int, *, fits: bool = False, measured: bool = False):
+    """The report's one progress bar on the text stream ``progress`` (``None``: no bar).
+
+    It counts the report's renders (every scene render and every material
+    preview) done of those planned, plus one step for the default fits and
+    one for the measured materials when the report has them
+    (``report: [####......] 7/24 renders + fits, 3 min, ...``). After the
+    count it shows what runs now: a render's name and, for a render of
+    several passes, its passes done of planned and its estimated error
+    (``cornell_box [gi] pass 12/256, E 0.031 (target 0.025)``). The outer
+    count is renders, not passes, because a render with a target error
+    stops when it reaches it: the number of its passes, and so of the
+    report's, is not known in advance.
+
+    On a terminal the bar is redrawn in place with ``\\r`` and the report's
+    one-line summaries are printed above it; on another stream (a file, a
+    CI log) it is a plain line per tenth of the count, and at least one a
+    minute during a long render. Text written to the bar (``print(...,
+    file=bar)``) is such a line above it. In-process and on Dask workers
+    alike: the passes are merged, and counted, in the process that draws it.
+
+    Parameters
+    ----------
+    progress : text stream or None
+        Where the bar is drawn, usually ``sys.stderr``.
+    renders : int
+        The renders planned (scene renders and material previews).
+    fits, measured : bool
+        Whether the report has the default fits / the measured materials
+        (one step each).
+
+    Returns
+    -------
+    pbrmodels.render._ProgressBar or None
+    """
+    from pbrmodels.render import _ProgressBar
+
+    if progress is None:
+        return None
+    unit = " + ".join(["renders"] + ["fits"] * fits + ["measured"] * measured)
+    return _ProgressBar(progress, "report", renders + fits + measured, unit=unit, quiet_seconds=0.0)
 
 
 def render_one(manifest: Manifest, render: Render, out_dir: Path, quality: str, seed: int, progress,

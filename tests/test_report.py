@@ -3,8 +3,10 @@ the page exists), checks before rendering, the fit-table hook, the CLI."""
 
 from __future__ import annotations
 
+import io
 import json
 import math
+import re
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -47,8 +49,16 @@ class Links(HTMLParser):
                 self.links.append((tag, attrs[key]))
 
 
+class Terminal(io.StringIO):
+    """A text stream that says it is a terminal."""
+
+    def isatty(self):
+        return True
+
+
 @pytest.fixture(scope="module")
 def tiny_report(tmp_path_factory):
+    """The tiny report, its progress written to a file-like stream (not a terminal)."""
     root = tmp_path_factory.mktemp("report")
     manifests = library(
         root / "scenes",
@@ -61,10 +71,19 @@ def tiny_report(tmp_path_factory):
                        compare=[["x", "box/gi"]], order=2),
     )
     out = root / "out"
-    index = build_report(out, quality="preview", manifests=manifests, fits=False, progress=None,
-                         preview_options={"spp": 1, "resolution": (16, 12),
-                                          "materials": {"phong": PREVIEW_MATERIALS["phong"]}})
+    log = io.StringIO()
+    with pytest.MonkeyPatch.context() as patch:  # a render's own bar (there should be none) would show at once
+        patch.setattr("pbrmodels.render._ProgressBar.quiet_seconds", 0.0)
+        index = build_report(out, quality="preview", manifests=manifests, fits=False, progress=log,
+                             preview_options={"spp": 1, "resolution": (16, 12),
+                                              "materials": {"phong": PREVIEW_MATERIALS["phong"],
+                                                            "blinnphong": PREVIEW_MATERIALS["blinnphong"]}})
+    TINY_LOG[:] = [log.getvalue()]
     return out, index
+
+
+TINY_LOG: list[str] = []
+BAR = re.compile(r"^report: \[[#.]+\] (\d+)/(\d+) renders, ")
 
 
 def test01_page_images_and_links_exist(tiny_report):
@@ -113,6 +132,48 @@ def test03_comparison_figures(tiny_report):
     assert all(math.isfinite(figures[k]) for k in ("rmse", "relmse", "delta_e_mean", "delta_e_p95"))
     assert figures["delta_e_mean"] > 1.0  # indirect light is visible
     assert (out / comparisons[("other", "x", "box/gi")]["delta_e_png"]).is_file()
+
+
+def test03_one_progress_bar_for_the_report_in_a_log(tiny_report):
+    """Not on a terminal: plain lines of one bar counting k/N renders, N the renders made; no bar per render."""
+    out, _ = tiny_report
+    text = TINY_LOG[0]
+    data = json.loads((out / "report.json").read_text())
+    made = len(data["renders"]) + len(data["previews"])
+    assert made == 4 + 2 and "\r" not in text
+    lines = text.splitlines()
+    bars = [BAR.match(line) for line in lines if BAR.match(line)]
+    assert [int(b[1]) for b in bars] == list(range(1, made + 1))  # one line per tenth: each k of 6
+    assert {int(b[2]) for b in bars} == {made}
+    assert "4 scene renders and 2 material previews" in lines[0]
+    # what ran shows in the bar: the render's name, its passes and its error (gi: 4 passes of 1 spp)
+    assert any(re.search(r"\] 2/6 renders, .*box \[gi\] pass 4/4, E \d", line) for line in lines)
+    assert any(line.endswith(", preview blinnphong") for line in lines if BAR.match(line))  # 1 pass: no count
+    # every pass count belongs to the one bar: no render draws a bar of its own
+    assert all(BAR.match(line) for line in lines if re.search(r"pass \d+/\d+", line))
+    # the one-line summaries per render stay, as whole lines
+    assert sum(bool(re.match(r"report: \w+ \[\w+\]: 16×16, \d spp, ", line)) for line in lines) == 4
+    assert lines[-1].startswith("report: report written in ")
+
+
+def test03_one_progress_bar_redrawn_on_a_terminal(tmp_path):
+    """On a terminal: one bar redrawn with \\r, the summary lines printed above it, a newline at the end."""
+    manifests = library(tmp_path / "scenes", box=manifest("box", [
+        {"label": "direct", "integrator": {"type": "path", "max_depth": 2}},
+        {"label": "gi", "integrator": {"type": "path", "max_depth": -1}, "spp": {"preview": 4}}]))
+    terminal = Terminal()
+    build_report(tmp_path / "out", manifests=manifests, previews=False, fits=False, progress=terminal)
+    text = terminal.getvalue()
+    assert text.count("\r") > 4 and text.endswith("\n")
+    drawn = [part.rstrip() for line in text.split("\n") for part in line.split("\r")[1:]]
+    bars = [part for part in drawn if part.startswith("report: [")]
+    assert bars and all(BAR.match(part)[2] == "2" for part in bars)  # one bar: 2 renders, no other count
+    assert [int(BAR.match(part)[1]) for part in bars] == sorted(int(BAR.match(part)[1]) for part in bars)
+    assert BAR.match(bars[-1])[1] == "2" and any("box [gi] pass 3/4, E " in part for part in bars)
+    assert all(part.startswith("report: [") for part in drawn if re.search(r"pass \d+/\d+", part))
+    # a summary line overwrites the bar (\r, padded) and ends with a newline; the bar is redrawn below it
+    summary = re.search(r"\r(report: box \[gi\]: 16×16, 4 spp, [^\r\n]*)\n\rreport: \[", text)
+    assert summary and len(summary[1]) >= len(bars[0])
 
 
 def test04_bad_manifest_fails_before_rendering(tmp_path):
