@@ -75,6 +75,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pbrmodels import limits
 from pbrmodels.errors import UserError
 
 #: Samples (pixels × spp) per rendering pass at most: a bound on a pass's memory.
@@ -266,8 +267,8 @@ class StoppingRule:
     min_passes: int = MIN_PASSES
 
     def __post_init__(self):
-        check_target_error(self.target_error)
-        check_max_time(self.max_time)
+        limits.target_error(self.target_error, "target_error")
+        limits.max_time(self.max_time, "max_time")
 
     def reason(self, sums: PassSums, seconds: float) -> str | None:
         """``"target_error"``, ``"max_time"`` or ``None`` (go on)."""
@@ -277,27 +278,6 @@ class StoppingRule:
         if self.max_time is not None and seconds >= self.max_time:
             return "max_time"
         return None
-
-
-def check_target_error(value: float | None, option: str = "--target-error") -> float | None:
-    """``None`` or a relative error strictly between 0 and 1 (:class:`UserError` otherwise)."""
-    if value is not None and not (isinstance(value, (int, float)) and 0.0 < value < 1.0):
-        raise UserError(f"{option} is a relative error between 0 and 1 (exclusive), got {value}")
-    return value
-
-
-def check_max_time(value: float | None, option: str = "--max-time") -> float | None:
-    """``None`` or a positive, finite number of seconds."""
-    if value is not None and not (isinstance(value, (int, float)) and 0.0 < value < math.inf):
-        raise UserError(f"{option} must be a positive number of seconds, got {value}")
-    return value
-
-
-def check_max_spp(value: int | None, option: str = "--max-spp") -> int | None:
-    """``None`` or a positive integer."""
-    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0):
-        raise UserError(f"{option} must be a positive integer, got {value}")
-    return value
 
 
 # ---------------------------------------------------------------- differences against the noise

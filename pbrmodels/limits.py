@@ -15,7 +15,9 @@ How to use them (new commands and options, please do the same)::
         seed = limits.seed(args.seed)                          # [0, 2**32)
         spp = limits.spp(args.spp)                             # [1, MAX_SPP]
         workers = limits.positive_int(args.workers, "--workers", maximum=256)
-        tol = limits.positive_float(args.target_error, "--target-error")
+        tol = limits.positive_float(args.tolerance, "--tolerance")
+        target = limits.target_error(args.target_error)        # None or (0, 1)
+        cap = limits.max_spp(args.max_spp)                     # None or [1, MAX_SPP], ints only
         width, height = limits.resolution(args.resolution)     # each in [1, MAX_SIDE]
         limits.check_image_memory(width, height, channels=5)   # against free memory
 
@@ -32,6 +34,7 @@ the CLI as one line.
 from __future__ import annotations
 
 import math
+import numbers
 
 from pbrmodels.errors import UserError
 
@@ -121,6 +124,74 @@ def number(value, option: str, *, minimum: float | None = None, maximum: float |
 def positive_float(value, option: str, *, maximum: float | None = None) -> float:
     """``value`` as a finite float > 0 (and ≤ ``maximum``)."""
     return number(value, option, minimum=0.0, low_open=True, maximum=maximum)
+
+
+# ---------------------------------------------------------------- convergence (library arguments too)
+#
+# These three also check what a library caller passes to
+# :func:`pbrmodels.render.render_converged`, so they take Python numbers
+# only: a string such as ``"0.1"`` or a float sample count such as ``4.0`` is
+# refused (where :func:`spp` would convert them), and ``None`` means "no
+# bound" and is returned as it is.
+
+def target_error(value, option: str = "--target-error") -> float | None:
+    """``None`` or a relative error strictly between 0 and 1, as a float.
+
+    Examples
+    --------
+    >>> target_error(0.01), target_error(None)
+    (0.01, None)
+    >>> target_error(1)
+    Traceback (most recent call last):
+    ...
+    pbrmodels.errors.UserError: --target-error is a relative error between 0 and 1 (exclusive), got 1
+    """
+    if value is None:
+        return None
+    if not (_is_real(value) and 0.0 < value < 1.0):
+        raise UserError(f"{option} is a relative error between 0 and 1 (exclusive), got {_shown(value)}")
+    return float(value)
+
+
+def max_time(value, option: str = "--max-time") -> float | None:
+    """``None`` or a positive, finite number of seconds, as a float."""
+    if value is None:
+        return None
+    if not (_is_real(value) and 0.0 < value < math.inf):
+        raise UserError(f"{option} must be a positive number of seconds, got {_shown(value)}")
+    return float(value)
+
+
+def max_spp(value, option: str = "--max-spp", *, maximum: int = MAX_SPP) -> int | None:
+    """``None`` or samples per pixel: an ``int`` (or NumPy integer) in [1, :data:`MAX_SPP`].
+
+    Unlike :func:`spp`, ``4.0`` and ``"4"`` are refused: a library caller who
+    passes a float has computed a sample count that may not be whole.
+
+    Examples
+    --------
+    >>> max_spp(256), max_spp(None)
+    (256, None)
+    >>> max_spp(4.0)
+    Traceback (most recent call last):
+    ...
+    pbrmodels.errors.UserError: --max-spp must be a positive integer, got 4.0
+    """
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value <= 0:
+        raise UserError(f"{option} must be a positive integer, got {_shown(value)}")
+    return positive_int(int(value), option, maximum=maximum)
+
+
+def _shown(value) -> str:
+    """A number as the user wrote it (``4.0``, not ``np.float64(4.0)``), anything else as its repr."""
+    return str(value) if isinstance(value, numbers.Number) else repr(value)
+
+
+def _is_real(value) -> bool:
+    """A real number (Python or NumPy), not a bool and not a string."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def resolution(size, option: str = "--resolution", *, maximum: int = MAX_SIDE) -> tuple[int, int]:

@@ -63,6 +63,10 @@ def files(tmp_path_factory) -> dict[str, str]:
     (root / "sweep_bad_model.json").write_text(json.dumps({"models": ["gouraud"], "references": [{}]}))
     (root / "sweep_delta.json").write_text(json.dumps({"models": ["phong"], "references": [{"type": "dielectric"}]}))
     (root / "a_file").write_text("")
+    (root / "a_folder").mkdir()
+    (root / "json_line_2.json").write_text('{"type": "diffuse",\n "x": }\n')
+    (root / "json_list.json").write_text('["diffuse"]')
+    (root / "json_latin1.json").write_bytes('{"type": "caf\u00e9"}'.encode("latin-1"))
     return {p.name: str(p) for p in root.iterdir()}
 
 
@@ -157,8 +161,22 @@ def _table():
         ("validate-variant", ["validate", "diffuse", "--variant", "cuda_nope"], "cuda_nope"),
         ("validate-proc", ["validate", "diffuse", "--out", "/proc/v"], "virtual file system"),
         # ---- convergence and distribution options
-        ("render-max-spp-absurd", ["render", "cornell_box", "--target-error", "0.01", "--max-spp", huge], "spp"),
+        ("render-max-spp-absurd", ["render", "cornell_box", "--target-error", "0.01", "--max-spp", huge],
+         f"--max-spp must be an integer in [1, 16777216 (2^24)], got {huge}"),
+        ("render-max-spp-2^24+1", ["render", "cornell_box", "--target-error", "0.01", "--max-spp", str(2**24 + 1)],
+         "--max-spp must be an integer in [1,"),
+        ("render-max-spp-fixed-spp", ["render", "cornell_box", "--spp", "4", "--max-spp", huge], "--max-spp"),
+        ("render-max-spp-zero", ["render", "cornell_box", "--target-error", "0.01", "--max-spp", "0"],
+         "--max-spp must be a positive integer, got 0"),
+        ("render-max-spp-float", ["render", "cornell_box", "--max-spp", "4.0"], "argument --max-spp: invalid int"),
+        ("report-max-spp-absurd", ["report", "--out", "r", "--target-error", "0.01", "--max-spp", huge],
+         "--max-spp must be an integer in [1,"),
         ("render-target-error", ["render", "cornell_box", "--target-error", "2"], "--target-error"),
+        ("render-target-error-nan", ["render", "cornell_box", "--target-error", "nan"],
+         "--target-error is a relative error between 0 and 1 (exclusive), got nan"),
+        ("render-max-time-inf", ["render", "cornell_box", "--max-time", "inf"],
+         "--max-time must be a positive number of seconds, got inf"),
+        ("report-max-time-zero", ["report", "--out", "r", "--max-time", "0"], "--max-time must be a positive"),
         ("render-workers-absurd", ["render", "cornell_box", "--workers", str(10**9)], "--workers"),
         ("sweep-workers-zero", ["fit-sweep", "--config", "quick", "--out", "s", "--workers", "0"], "--workers"),
         # ---- fit-sweep
@@ -166,7 +184,44 @@ def _table():
         ("sweep-malformed", ["fit-sweep", "--config", "{sweep_malformed.json}", "--out", "s"], "malformed JSON"),
         ("sweep-model", ["fit-sweep", "--config", "{sweep_bad_model.json}", "--out", "s"], "gouraud"),
         ("sweep-delta-reference", ["fit-sweep", "--config", "{sweep_delta.json}", "--out", "s"], "no glossy lobe"),
+        *_json_argument_table(),
     ]
+
+
+#: How each command takes a JSON object argument (pbrmodels.jsonarg): the argv
+#: before it, the argv after it, and the name its messages use.
+JSON_ARGUMENTS = {
+    "fit": (["fit", "phong", "--reference"], ["--out", "f.json"], "--reference"),
+    "render": (["render", "cornell_box", "--integrator"], [], "--integrator"),
+    "validate": (["validate"], [], "BSDF"),
+}
+
+
+def _json_argument_table():
+    """The same mistakes in every JSON argument, each with the same one-line message naming the option."""
+    cases = [
+        ("missing", "@missing.json", "cannot read {what} file 'missing.json': no such file"),
+        ("folder", "@{a_folder}", "cannot read {what} file '{a_folder}': it is a folder, not a file"),
+        ("under-file", "@{a_file}/x.json", "file, not a folder"),
+        ("empty-name", "@", "{what}: '@' must be followed by a file name"),
+        ("file-malformed", "@{json_line_2.json}",
+         "{what} file '{json_line_2.json}' is not valid JSON (malformed JSON: Expecting value at line 2 column 7)"),
+        ("file-list", "@{json_list.json}",
+         "{what} file '{json_list.json}' must be a JSON object (a load_dict dictionary), got a list"),
+        ("file-latin1", "@{json_latin1.json}", "cannot read {what} file '{json_latin1.json}': it is not UTF-8 text"),
+        ("inline-malformed", '{"type": "diffuse",}',
+         "{what} is not valid JSON (malformed JSON: Expecting property name enclosed in double quotes "
+         "at line 1 column 20)"),
+    ]
+    rows = []
+    for command, (before, after, what) in JSON_ARGUMENTS.items():
+        for name, value, words in cases:
+            rows.append((f"{command}-json-{name}", [*before, value, *after], words.replace("{what}", what)))
+    for command in ("fit", "validate"):  # render reads a text not starting with { or @ as a plugin name
+        before, after, what = JSON_ARGUMENTS[command]
+        rows.append((f"{command}-json-inline-number", [*before, "3", *after],
+                     f"{what} must be a JSON object (a load_dict dictionary), got a number"))
+    return rows
 
 
 TABLE = _table()
@@ -202,7 +257,7 @@ def run_bad(argv: list[str], capsys, folder: Path) -> tuple[int, str, str]:
 def test_bad_input_one_line_exit_2_nothing_left(argv, words, files, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)  # relative outputs (and render's default out/) land in the watched folder
     _, _, err = run_bad([_fill(a, files) for a in argv], capsys, tmp_path)
-    assert words in err, err
+    assert _fill(words, files) in err, err
 
 
 def test_covers_every_command():
@@ -228,6 +283,44 @@ def test_existing_output_left_as_it_was(files, tmp_path, capsys, monkeypatch):
     (tmp_path / "r" / "index.html").write_text("the previous report")
     run_bad(["report", "--out", "r", "--scene", "no_such"], capsys, tmp_path)
     assert (tmp_path / "r" / "index.html").read_text() == "the previous report"
+
+
+@pytest.mark.parametrize("command", sorted(JSON_ARGUMENTS))
+def test_json_argument_unreadable_file(command, files, tmp_path, capsys, monkeypatch):
+    """A file the user may not read: one line naming the option (simulated, since root reads anything)."""
+    import errno
+
+    import pbrmodels.jsonarg
+
+    class Forbidden(type(Path())):
+        def open(self, *args, **kwargs):
+            raise PermissionError(errno.EACCES, "Permission denied", str(self))
+
+    monkeypatch.setattr(pbrmodels.jsonarg, "Path", Forbidden)
+    monkeypatch.chdir(tmp_path)
+    before, after, what = JSON_ARGUMENTS[command]
+    _, _, err = run_bad([*before, "@" + files["ok.png"], *after], capsys, tmp_path)
+    assert f"cannot read {what} file {files['ok.png']!r}: permission denied" in err, err
+
+
+def test_json_argument_file_is_read_like_inline(tmp_path):
+    """@file gives the dictionary the same text gives inline (a UTF-8 byte-order mark allowed)."""
+    from pbrmodels.jsonarg import parse_json_argument
+
+    text = '{"type": "roughconductor", "alpha": 0.2, "material": "Cu"}'
+    (tmp_path / "ref.json").write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert parse_json_argument("@" + str(tmp_path / "ref.json"), "--reference") == json.loads(text)
+    assert parse_json_argument(text, "--reference") == json.loads(text)
+    # what the callers do after parsing is theirs: render's --integrator, validate's BSDF, fit's reference
+    from pbrmodels.commands.render import parse_integrator
+    from pbrmodels.commands.validate import parse_bsdf
+    from pbrmodels.fits.reference import parse_reference
+
+    (tmp_path / "path.json").write_text('{"type": "path", "max_depth": 3}')
+    assert parse_integrator("@" + str(tmp_path / "path.json")) == {"type": "path", "max_depth": 3}
+    assert parse_integrator(" direct ") == "direct"
+    assert parse_bsdf("@" + str(tmp_path / "ref.json")) == parse_reference("@" + str(tmp_path / "ref.json"))
+    assert parse_bsdf("diffuse") == {"type": "diffuse"}
 
 
 def test_report_absurd_manifest_spp(tmp_path, capsys, monkeypatch):

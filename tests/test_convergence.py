@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from pbrmodels import cli
+from pbrmodels import cli, limits
 from pbrmodels.compare import compare_files
 from pbrmodels.convergence import (PassPlan, PassSums, StoppingRule, noise_test, pass_seed, pass_spp_for,
                                    relative_error)
@@ -200,3 +200,94 @@ def test09_bad_options_fail_in_one_line(tmp_path, capsys, monkeypatch, argv, mes
     code, _, err = run(capsys, *argv)
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------- test10: the bounds (pbrmodels.limits)
+#
+# target_error, max_spp and max_time are checked by pbrmodels.limits for the
+# CLI and for render_converged alike. Unlike limits.spp (which reads "4" and
+# 4.0 as 4, for command-line text), they take Python or NumPy numbers only, and
+# max_spp takes integers only: a float sample count is refused, not rounded.
+
+@pytest.mark.parametrize("value, expected", [
+    (None, None), (1, 1), (256, 256), (np.int64(7), 7), (np.uint32(3), 3), (limits.MAX_SPP, limits.MAX_SPP)])
+def test10_max_spp_accepts(value, expected):
+    checked = limits.max_spp(value)
+    assert checked == expected and (checked is None or type(checked) is int)
+
+
+@pytest.mark.parametrize("value, message", [
+    (0, "--max-spp must be a positive integer, got 0"),
+    (-3, "--max-spp must be a positive integer, got -3"),
+    (4.0, "--max-spp must be a positive integer, got 4.0"),
+    (np.float64(4.0), "--max-spp must be a positive integer, got 4.0"),
+    ("4", "--max-spp must be a positive integer, got '4'"),
+    (True, "--max-spp must be a positive integer, got True"),
+    (limits.MAX_SPP + 1, "--max-spp must be an integer in [1, 16777216 (2^24)], got 16777217"),
+    (10**12, "--max-spp must be an integer in [1, 16777216 (2^24)], got 1000000000000"),
+])
+def test10_max_spp_rejects(value, message):
+    with pytest.raises(UserError) as error:
+        limits.max_spp(value)
+    assert str(error.value) == message
+
+
+def test10_spp_reads_text_and_whole_floats_but_max_spp_does_not():
+    assert limits.spp("4") == limits.spp(4.0) == 4
+    for value in ("4", 4.0):
+        with pytest.raises(UserError, match="must be a positive integer"):
+            limits.max_spp(value)
+
+
+@pytest.mark.parametrize("value", [0.01, 0.5, 1e-9, np.float64(0.2), np.float32(0.25), None])
+def test10_target_error_accepts(value):
+    checked = limits.target_error(value)
+    assert checked == value and (checked is None or type(checked) is float)
+
+
+@pytest.mark.parametrize("value", [0, 0.0, 1, 1.0, -0.5, 2, math.nan, math.inf, "0.1", True, False])
+def test10_target_error_rejects(value):
+    with pytest.raises(UserError, match=r"^--target-error is a relative error between 0 and 1 \(exclusive\), got "):
+        limits.target_error(value)
+
+
+@pytest.mark.parametrize("value", [5, 0.5, 1e9, np.float64(2.0), None])
+def test10_max_time_accepts(value):
+    checked = limits.max_time(value)
+    assert checked == value and (checked is None or type(checked) is float)
+
+
+@pytest.mark.parametrize("value", [0, -1, -0.0, math.nan, math.inf, "5", True])
+def test10_max_time_rejects(value):
+    with pytest.raises(UserError, match=r"^--max-time must be a positive number of seconds, got "):
+        limits.max_time(value)
+
+
+@pytest.mark.parametrize("call, message", [
+    (dict(spp=4.0), "spp must be a positive integer, got 4.0"),
+    (dict(spp=0), "spp must be a positive integer, got 0"),
+    (dict(target_error=0.1, max_spp=2.5), "max_spp must be a positive integer, got 2.5"),
+    (dict(target_error=0.1, max_spp=10**12), "max_spp must be an integer in [1, 16777216 (2^24)]"),
+    (dict(target_error=1.5), "target_error is a relative error between 0 and 1"),
+    (dict(spp=4, max_time=-1.0), "max_time must be a positive number of seconds, got -1.0"),
+])
+def test10_render_converged_checks_its_arguments_first(call, message):
+    # refused before the scene is loaded: a scene that does not exist is never reached
+    with pytest.raises(UserError) as error:
+        render_converged("no/such/scene.xml", **call)
+    assert message in str(error.value) and str(error.value).startswith(message.split()[0])
+
+
+def test10_render_scene_refuses_a_float_spp():
+    from pbrmodels.render import render_scene
+
+    with pytest.raises(UserError, match="^spp must be a positive integer, got 4.0$"):
+        render_scene("no/such/scene.xml", spp=4.0)
+
+
+def test10_stopping_rule_checks_its_bounds():
+    with pytest.raises(UserError, match="^target_error is a relative error"):
+        StoppingRule(target_error=2.0)
+    with pytest.raises(UserError, match="^max_time must be a positive number"):
+        StoppingRule(max_time=0.0)
+    assert StoppingRule(target_error=np.float64(0.5)).reason(PassSums(), 0.0) is None

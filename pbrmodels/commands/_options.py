@@ -1,7 +1,9 @@
 """Options shared by ``render``, ``report`` and ``fit-sweep``: convergence
 (``--target-error``, ``--max-spp``, ``--max-time``) and distribution
 (``--workers``, ``--scheduler``). Each ``check_*`` raises a one-line
-:class:`~pbrmodels.errors.UserError` (exit 2) before any work starts."""
+:class:`~pbrmodels.errors.UserError` (exit 2) before any work starts; the
+bounds themselves are :mod:`pbrmodels.limits`' (``--max-spp`` at most
+:data:`~pbrmodels.limits.MAX_SPP`)."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ def add_convergence_options(parser) -> None:
                        help="render in passes until the relative RMS standard error of the image is at "
                             "most E (0 < E < 1, e.g. 0.01), or a limit below is reached")
     group.add_argument("--max-spp", type=int, metavar="N",
-                       help="at most N samples per pixel (default with --target-error: 65536)")
+                       help="at most N samples per pixel, N ≤ 2^24 (default with --target-error: 65536)")
     group.add_argument("--max-time", type=float, metavar="S", help="stop rendering after S seconds")
 
 
@@ -27,12 +29,12 @@ def add_distribution_options(parser) -> None:
 
 
 def check_convergence_options(args) -> None:
-    from pbrmodels.convergence import check_max_spp, check_max_time, check_target_error
+    from pbrmodels import limits
     from pbrmodels.errors import UserError
 
-    check_target_error(args.target_error)
-    check_max_spp(args.max_spp)
-    check_max_time(args.max_time)
+    args.target_error = limits.target_error(args.target_error)
+    args.max_spp = limits.max_spp(args.max_spp)
+    args.max_time = limits.max_time(args.max_time)
     if args.target_error is not None and getattr(args, "spp", None) is not None:
         raise UserError("--spp fixes the samples per pixel, --target-error lets the error decide: "
                         "give one (bound a --target-error render with --max-spp)")

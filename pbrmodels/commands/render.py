@@ -10,7 +10,6 @@ reference into the ``--out`` folder, as it always has.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -31,7 +30,7 @@ def add_arguments(parser):
                              "whiteout, ...); omit it for the material previews")
     parser.add_argument("--integrator", metavar="NAME",
                         help="a render label of a built-in scene (e.g. direct, gi, ao), an integrator "
-                             "plugin (path, direct, ao, ...) or a load_dict dictionary as JSON "
+                             "plugin (path, direct, ao, ...) or a load_dict dictionary as JSON or @FILE.json "
                              "(default: the scene's own / the built-in scene's first render)")
     parser.add_argument("--out", help="with SCENE: the EXR file (default out/<scene>_<integrator>.exr); "
                                       "without: the output folder (default: out)")
@@ -104,17 +103,17 @@ def _run_previews(args) -> int:
 # ---------------------------------------------------------------- one scene
 
 def parse_integrator(text: str):
-    """``--integrator``: a JSON object (load_dict dictionary) or a plugin name."""
+    """``--integrator``: a JSON object (load_dict dictionary) inline or as
+    ``@file.json`` (:func:`pbrmodels.jsonarg.parse_json_argument`), or a
+    plugin name / render label."""
     from pbrmodels.errors import UserError
+    from pbrmodels.jsonarg import parse_json_argument
 
     text = text.strip()
-    if text.startswith("{"):
-        try:
-            spec = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise UserError(f"--integrator is not valid JSON: {error}") from None
+    if text.startswith(("{", "@")):
+        spec = parse_json_argument(text, "--integrator")
         if not isinstance(spec.get("type"), str):
-            raise UserError("--integrator dictionary needs a 'type'")
+            raise UserError("--integrator dictionary needs a 'type' (an integrator plugin name, e.g. \"path\")")
         return spec
     return text
 

@@ -41,28 +41,18 @@ def parse_bsdf(text: str) -> dict:
     Raises
     ------
     UserError
-        For a missing or unreadable file, invalid JSON, or JSON that is not
-        a dictionary with a ``"type"``.
+        For a missing or unreadable file, invalid JSON or JSON that is not an
+        object (:func:`pbrmodels.jsonarg.parse_json_argument`), or an object
+        without a ``"type"``.
     """
     from pbrmodels.errors import UserError
+    from pbrmodels.jsonarg import parse_json_argument
 
-    source = "BSDF"
-    if text.startswith("@"):
-        path = Path(text[1:])
-        try:
-            text = path.read_text()
-        except OSError as error:
-            raise UserError(f"cannot read BSDF file {str(path)!r}: {error.strerror or error}") from None
-        source = str(path)
-    elif re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", text):
+    if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", text):
         return {"type": text}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise UserError(f"{source} is not valid JSON ({error.msg} at line {error.lineno} column "
-                        f"{error.colno}); give a load_dict dictionary, @file.json or a plugin name") from None
-    if not isinstance(value, dict) or not isinstance(value.get("type"), str):
-        raise UserError(f"{source} must be a JSON object with a \"type\" (a load_dict dictionary), "
+    value = parse_json_argument(text, "BSDF", hint="give a load_dict dictionary, @file.json or a plugin name")
+    if not isinstance(value.get("type"), str):
+        raise UserError(f"BSDF must be a JSON object with a \"type\" (a load_dict dictionary), "
                         f"got {json.dumps(value)[:80]}")
     return value
 
