@@ -176,6 +176,22 @@ def test03_one_progress_bar_redrawn_on_a_terminal(tmp_path):
     assert summary and len(summary[1]) >= len(bars[0])
 
 
+def test03_progress_bar_counts_the_fits_step_and_logs_long_renders(monkeypatch):
+    from pbrmodels.report import progress_bar
+
+    assert progress_bar(None, 3, fits=True) is None
+    log = io.StringIO()
+    bar = progress_bar(log, 3, fits=True)
+    bar.describe("box [gi] pass 1/64")  # not a terminal: no line before a minute has passed ...
+    assert log.getvalue() == ""
+    monkeypatch.setattr(bar, "log_seconds", 0.0)
+    bar.describe("box [gi] pass 2/64")  # ... then one line while the description changes
+    print("a summary", file=bar)
+    bar.close()
+    assert log.getvalue().splitlines() == ["report: [..............................] 0/4 renders + fits, 0 s, "
+                                           "box [gi] pass 2/64", "a summary"]
+
+
 def test04_bad_manifest_fails_before_rendering(tmp_path):
     manifests = library(tmp_path / "scenes",
                         ok=manifest("ok", [{"label": "a", "integrator": {"type": "path"}}]),
