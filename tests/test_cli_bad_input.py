@@ -365,7 +365,8 @@ def _fuzz(argv, capsys, folder):
 
 
 @FUZZ
-@given(option=st.sampled_from(["--spp", "--seed"]), value=NUMBERS, width=NUMBERS, height=NUMBERS)
+@given(option=st.sampled_from(["--spp", "--seed", "--max-spp", "--max-time", "--target-error"]), value=NUMBERS,
+       width=NUMBERS, height=NUMBERS)
 def test_fuzz_render_numbers(option, value, width, height, tmp_path_factory, capsys):
     # --out names a PNG: with every number valid the command still stops (one line), before rendering
     folder = tmp_path_factory.mktemp("fuzz_render")
