@@ -88,7 +88,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _end_progress_line() -> None:
+    """A message printed while a progress bar is drawn on the terminal starts on a line of its own."""
+    from pbrmodels.progress import end_line
+
+    end_line()
+
+
 def _error_line(command: str, message: str) -> None:
+    _end_progress_line()
     print(f"pbrmodels {command}: error: {message}", file=sys.stderr, flush=True)
 
 
@@ -104,6 +112,7 @@ def run_command(command: str, work) -> int:
     except atomic.Interrupted:  # the main thread is already cleaning up and exiting
         return 130
     except KeyboardInterrupt:
+        _end_progress_line()
         print(f"pbrmodels {command}: interrupted", file=sys.stderr, flush=True)
         return 130
     except SystemExit as exit_:
@@ -111,6 +120,7 @@ def run_command(command: str, work) -> int:
     except Exception as error:  # noqa: BLE001 - every exception is reported here, once
         message = user_message(error)
         if message is None:
+            _end_progress_line()
             traceback.print_exc()
             _error_line(command, f"internal error ({type(error).__name__}); the traceback above is a bug report")
             return 1
@@ -151,6 +161,7 @@ def _exit_on_signal(label: list[str]):
         atomic.abort()  # partial outputs removed; the lock stays taken until exit
         _kill_children()
         name = signal.Signals(signum).name
+        _end_progress_line()
         print(f"{label[0]}: interrupted ({name}); no partial output left", file=sys.stderr)
         for stream in (sys.stdout, sys.stderr):
             try:

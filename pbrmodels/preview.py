@@ -17,7 +17,8 @@ from pbrmodels.atomic import ensure_writable, transactional, write_text
 from pbrmodels.errors import UserError
 from pbrmodels.exr import write_exr
 from pbrmodels.imaging import contact_sheet, write_png
-from pbrmodels.render import SceneRecipe, _ProgressBar, render_converged
+from pbrmodels.progress import ProgressBar
+from pbrmodels.render import SceneRecipe, render_converged
 from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
 
 
@@ -43,7 +44,7 @@ def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[in
     import pbrmodels
 
     pbrmodels.set_variant(variant)  # before building scenes: transforms need a variant
-    bar = progress if isinstance(progress, _ProgressBar) else None  # a plain stream gets lines only
+    bar = progress if isinstance(progress, ProgressBar) else None  # a plain stream gets lines only
     results: dict[str, dict] = {}
     tiles, labels = [], []
     for i, (name, bsdf) in enumerate(materials.items(), 1):

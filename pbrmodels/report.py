@@ -291,14 +291,14 @@ def progress_bar(progress, renders: int, *, fits: bool = False, measured: bool =
 
     Returns
     -------
-    pbrmodels.render._ProgressBar or None
+    pbrmodels.progress.ProgressBar or None
     """
-    from pbrmodels.render import _ProgressBar
+    from pbrmodels.progress import ProgressBar
 
     if progress is None:
         return None
     unit = " + ".join(["renders"] + ["fits"] * fits + ["measured"] * measured)
-    return _ProgressBar(progress, "report", renders + fits + measured, unit=unit, quiet_seconds=0.0)
+    return ProgressBar(progress, "report", renders + fits + measured, unit=unit, quiet_seconds=0.0)
 
 
 def render_one(manifest: Manifest, render: Render, out_dir: Path, quality: str, seed: int, progress,

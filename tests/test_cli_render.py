@@ -78,7 +78,7 @@ def test05_integrator_as_json(tmp_path, capsys):
 
 def test06_progress_on_long_renders(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr("pbrmodels.render.PASS_SAMPLES", 64)
-    monkeypatch.setattr("pbrmodels.render._ProgressBar.quiet_seconds", 0.0)
+    monkeypatch.setattr("pbrmodels.progress.ProgressBar.quiet_seconds", 0.0)
     code, _, err = run(capsys, CORNELL, "--integrator", "ao", "--spp", 4, "-D", "resx=8", "-D", "resy=8",
                        "--out", tmp_path / "p.exr")
     assert code == 0 and "pass 4/4" in err and "[####" in err

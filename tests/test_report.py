@@ -73,7 +73,7 @@ def tiny_report(tmp_path_factory):
     out = root / "out"
     log = io.StringIO()
     with pytest.MonkeyPatch.context() as patch:  # a render's own bar (there should be none) would show at once
-        patch.setattr("pbrmodels.render._ProgressBar.quiet_seconds", 0.0)
+        patch.setattr("pbrmodels.progress.ProgressBar.quiet_seconds", 0.0)
         index = build_report(out, quality="preview", manifests=manifests, fits=False, progress=log,
                              preview_options={"spp": 1, "resolution": (16, 12),
                                               "materials": {"phong": PREVIEW_MATERIALS["phong"],
