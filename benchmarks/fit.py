@@ -29,6 +29,11 @@ ratio any LM over this residual function, in float64, on the machine it runs
 on, could reach (the second floor is what a step with a Jacobian costs at
 the least). Run: ``python benchmarks/fit.py``.
 
+``--sweep-parts`` times the parts of the default sweep
+(``data/sweeps/default.json``) instead (:func:`sweep_parts`): tracing,
+lowering and compiling each solver it needs, and each model's fits after
+compilation.
+
 ``--save-data FILE.npz`` stores the direction set and the 64 sampled
 references; ``--data FILE.npz`` fits those instead of sampling, with no
 Mitsuba needed (the JAX side then runs on whatever device JAX picks, a GPU
@@ -279,12 +284,89 @@ def measured_case(repeats: int) -> None:
               f"{shape_key} {jax_value:.5g} vs {scipy_value:.5g} (medians of {repeats}, alternated){numpy_note}")
 
 
+# --------------------------------------------------------------------------
+# The parts of the default sweep: compile and fit, per solver
+# --------------------------------------------------------------------------
+
+def sweep_parts() -> None:
+    """For every solver the default sweep compiles (one per model and
+    Torrance–Sparrow Fresnel kind): the seconds spent tracing, lowering and
+    compiling it (XLA) for the sweep's batch shapes, then the seconds per
+    fit of its references after compilation, with the median LM steps.
+    The references are sampled first (and cached): their time is not in
+    the figures."""
+    import json
+    import warnings
+
+    import jax
+    import jax.numpy as jnp
+
+    import pbrmodels
+    from pbrmodels.datafiles import data_path
+    from pbrmodels.fits.directions import sample_set
+    from pbrmodels.fits.fitting import _fit_model, fresnel_data
+    from pbrmodels.fits.reference import reference_fresnel, sample_reference
+    from pbrmodels.fits.solve import CHUNK, MAX_STEPS, PAIR_BUCKET, _padded, batch_solver, shared_data, solve
+    from pbrmodels.fits.sweep import expand_references
+
+    pbrmodels.set_variant("llvm_ad_rgb")
+    config = json.loads(data_path("sweeps", "default.json").read_text())
+    references = expand_references(config["references"])
+    d = sample_set("default", 80.0)
+    rhos = [sample_reference(r, d) for r in references]
+    pairs = -(-len(d) // PAIR_BUCKET) * PAIR_BUCKET
+    groups = {}
+    for model in config["models"]:
+        for i, reference in enumerate(references):
+            fresnel = reference_fresnel(reference) if model == "torrance_sparrow" else None
+            fit_model, _ = _fit_model(model, fresnel.kind if fresnel else "none", None)
+            groups.setdefault(fit_model, []).append((i, fresnel_data(fit_model, fresnel)))
+    print(f"default sweep: {len(references)} references × {len(config['models'])} models, {len(d)} pairs "
+          f"(padded to {pairs}), batches of {CHUNK}; {len(groups)} solvers")
+    totals = {"trace": 0.0, "lower": 0.0, "compile": 0.0, "fit": 0.0}
+    for fit_model, members in groups.items():
+        with jax.enable_x64(True):
+            solver = batch_solver(fit_model, "ngan", False, MAX_STEPS, 1)
+            shared = {k: jnp.asarray(_padded(v, pairs, zero=k.endswith("weight")), dtype=jnp.float64)
+                      for k, v in shared_data(d).items()}
+            batch = {"rho": jnp.zeros((CHUNK, pairs, 3)), "mask": jnp.ones((CHUNK, pairs)),
+                     "fresnel": jax.tree.map(lambda *xs: jnp.asarray(np.stack(xs[:1] * CHUNK)),
+                                             *[data for _, data in members[:1]])}
+            t0 = time.perf_counter()
+            traced = solver.trace(batch, shared)
+            t1 = time.perf_counter()
+            lowered = traced.lower()
+            t2 = time.perf_counter()
+            lowered.compile()
+            t3 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            args = (np.stack([rhos[i] for i, _ in members]), [data for _, data in members], d)
+            solve(fit_model, *args)  # compiled (and run) once, as the sweep does
+            t4 = time.perf_counter()
+            solutions = solve(fit_model, *args)
+            t5 = time.perf_counter()
+        parts = {"trace": t1 - t0, "lower": t2 - t1, "compile": t3 - t2, "fit": t5 - t4}
+        totals = {k: totals[k] + parts[k] for k in totals}
+        steps = statistics.median(s.steps for s in solutions)
+        label = fit_model.name + (f" ({fit_model.fresnel})" if fit_model.fresnel else "")
+        print(f"  {label:31s}: trace {parts['trace']:4.1f} s, lower {parts['lower']:3.1f} s, XLA compile "
+              f"{parts['compile']:4.1f} s; {len(members)} fits {parts['fit']:5.1f} s "
+              f"({1e3 * parts['fit'] / len(members):.0f} ms per fit, median {steps:g} LM steps)")
+    print(f"  all solvers: trace {totals['trace']:.1f} s + lower {totals['lower']:.1f} s + XLA compile "
+          f"{totals['compile']:.1f} s = {totals['trace'] + totals['lower'] + totals['compile']:.1f} s to compile; "
+          f"fits {totals['fit']:.1f} s after compilation")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scipy-fits", type=int, default=8, help="references fitted with SciPy (8)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--measured", action="store_true",
                         help="run the measurement-scale case only: one MERL-size table, every model")
+    parser.add_argument("--sweep-parts", action="store_true",
+                        help="time the default sweep's parts only: each solver's tracing, lowering and "
+                             "compiling, and its fits after compilation")
     stored = parser.add_mutually_exclusive_group()
     stored.add_argument("--save-data", metavar="FILE.npz", help="store the directions and sampled references")
     stored.add_argument("--data", metavar="FILE.npz", help="fit stored samples (no Mitsuba, no sampling line)")
@@ -296,6 +378,11 @@ def main() -> None:
     from scipy.optimize import least_squares
 
     import_from_checkout()
+    if args.sweep_parts:
+        print(f"pbrmodels fit benchmark, the default sweep's parts — {jax.devices()[0].platform}, "
+              f"{__import__('os').cpu_count()} CPU cores")
+        sweep_parts()
+        return
     if args.measured:
         import jax.flatten_util  # noqa: F401
 
