@@ -76,7 +76,7 @@ def parse_json_argument(text: str, what: str, *, hint: str = "") -> dict:
     >>> parse_json_argument('{"type": diffuse}', "--reference")
     Traceback (most recent call last):
     ...
-    pbrmodels.errors.UserError: --reference is not valid JSON (malformed JSON: Expecting value at line 1 column 10)
+    pbrmodels.errors.UserError: --reference is not valid JSON: Expecting value at line 1 column 10
     >>> parse_json_argument('["diffuse"]', "--reference")
     Traceback (most recent call last):
     ...
@@ -90,10 +90,10 @@ def parse_json_argument(text: str, what: str, *, hint: str = "") -> dict:
     try:
         value = json.loads(text)
     except json.JSONDecodeError as error:
-        raise UserError(f"{source} is not valid JSON (malformed JSON: {error.msg} at line {error.lineno} "
-                        f"column {error.colno}){hint and '; ' + hint}") from None
+        raise UserError(f"{source} is not valid JSON: {error.msg} at line {error.lineno} "
+                        f"column {error.colno}{hint and '; ' + hint}") from None
     except RecursionError:
-        raise UserError(f"{source} is not valid JSON (malformed JSON: nested too deeply)") from None
+        raise UserError(f"{source} is not valid JSON: nested too deeply") from None
     if not isinstance(value, dict):
         raise UserError(f"{source} must be a JSON object (a load_dict dictionary), got {_kind(value)}")
     return value

@@ -131,7 +131,7 @@ def _table():
         ("report-proc", ["report", "--out", "/proc/r", "--scene", "cornell_box"], "cannot write"),
         # ---- fit
         ("fit-model", ["fit", "gouraud", "--reference", '{"type": "diffuse"}', "--out", "f.json"], "gouraud"),
-        ("fit-json", ["fit", "phong", "--reference", "{nope", "--out", "f.json"], "malformed JSON"),
+        ("fit-json", ["fit", "phong", "--reference", "{nope", "--out", "f.json"], "not valid JSON"),
         ("fit-dielectric", ["fit", "phong", "--reference", '{"type": "dielectric"}', "--out", "f.json"],
          "no glossy lobe to fit"),
         ("fit-conductor", ["fit", "blinnphong", "--reference", '{"type": "conductor"}', "--out", "f.json"],
@@ -205,13 +205,13 @@ def _json_argument_table():
         ("under-file", "@{a_file}/x.json", "file, not a folder"),
         ("empty-name", "@", "{what}: '@' must be followed by a file name"),
         ("file-malformed", "@{json_line_2.json}",
-         "{what} file '{json_line_2.json}' is not valid JSON (malformed JSON: Expecting value at line 2 column 7)"),
+         "{what} file '{json_line_2.json}' is not valid JSON: Expecting value at line 2 column 7"),
         ("file-list", "@{json_list.json}",
          "{what} file '{json_list.json}' must be a JSON object (a load_dict dictionary), got a list"),
         ("file-latin1", "@{json_latin1.json}", "cannot read {what} file '{json_latin1.json}': it is not UTF-8 text"),
         ("inline-malformed", '{"type": "diffuse",}',
-         "{what} is not valid JSON (malformed JSON: Expecting property name enclosed in double quotes "
-         "at line 1 column 20)"),
+         "{what} is not valid JSON: Expecting property name enclosed in double quotes "
+         "at line 1 column 20"),
     ]
     rows = []
     for command, (before, after, what) in JSON_ARGUMENTS.items():

@@ -89,7 +89,7 @@ class TestFit:
         ("cooktorrance", PLASTIC, "unknown model"),
         ("phong", '{"type": "roughconductor", "alpha": -0.2}', "alpha"),
         ("phong", '{"type": "roughconductor", "alpha": 0.2, "material": "Kryptonite"}', "Kryptonite"),
-        ("phong", '{"type": "roughconductor", "alpha": 0.2', "malformed JSON"),
+        ("phong", '{"type": "roughconductor", "alpha": 0.2', "not valid JSON"),
         ("phong", '{"type": "notabsdf"}', "notabsdf"),
         ("phong", "@/nonexistent/ref.json", "cannot read"),
     ])
