@@ -24,7 +24,7 @@ from pbrmodels.fits.models import MODEL_NAMES, FitModel
 from pbrmodels.fits.directions import sample_set as named_sample_set
 from pbrmodels.fits.reference import (DEFAULT_VARIANT, check_reference, is_merl, load_bsdf, reference_fresnel,
                                       sample_reference, samples_cached, sampling_variant)
-from pbrmodels.fits.solve import MAX_THETA_DEG, solve
+from pbrmodels.fits.solve import MAX_THETA_DEG, shared_inside, solve
 
 #: What ``--fit-fresnel`` may ask a Torrance–Sparrow fit to fit.
 FIT_FRESNEL = ("F0", "eta")
@@ -192,20 +192,13 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
                                  max_theta_deg, conserve_energy, share + sample_seconds,
                                  sampling_variant(references[i], variant), directions)
             results[i]["sample_set"]["samples"] = _samples(sampled[i][0], directions, max_theta_deg)
-            results[i]["fit_quality"]["reflected_light_error"] = reflected_light_error(
-                solution.f, sampled[i][0], directions, max_theta_deg)
+            results[i]["fit_quality"]["reflected_light_error"] = solution.reflected_light_error
     failed = [r for r in results if not r["converged"]]
     if failed:
         warnings.warn(f"{len(failed)} of {len(results)} {model} fits did not converge "
                       f"(e.g. reference {failed[0]['reference']}); their results are the best found",
                       FitWarning, stacklevel=2)
     return results
-
-
-def shared_inside(directions: DirectionSet, max_theta_deg: float) -> np.ndarray:
-    """Which pairs of ``directions`` the loss sees (θi and θo within the cut-off)."""
-    limit = np.cos(np.radians(max_theta_deg)) - 1e-9
-    return (directions.wi[:, 2] >= limit) & (directions.wo[:, 2] >= limit) & (directions.weight > 0)
 
 
 def _samples(rho: np.ndarray, directions: DirectionSet, max_theta_deg: float) -> int:
@@ -306,35 +299,6 @@ HOW_TO_READ = {
     "verify.delta_e_mean": "with --verify: mean CIEDE2000 between the reference and fitted renders; about 1 "
                            "is a just-noticeable difference, above 3-5 clearly visible",
 }
-
-
-def reflected_light_error(f: np.ndarray, rho: np.ndarray, directions: DirectionSet, max_theta_deg: float) -> float:
-    """How much more or less light the fitted model reflects than the
-    reference: for each incident direction θi of the set, the relative
-    difference |a_fit − a_ref| / a_ref of a(θi) = ∫ f cos θo dωo over the
-    fitted θo (the set's quadrature weights), averaged over θi and R, G, B.
-    Insensitive to the lobe's exact shape, which the L2 figures weigh heavily.
-
-    ``f`` and ``rho`` are the fitted and the reference BRDF at every pair of
-    ``directions``, (N, 3) (the solver returns ``f``: :attr:`Solution.f`);
-    pairs where ``rho`` is NaN (not measured) are left out.
-    """
-    inside = shared_inside(directions, max_theta_deg) & np.all(np.isfinite(rho), axis=1)
-    f = np.asarray(f)[inside]
-    w = (directions.weight * directions.cos_theta_o)[inside][:, None]
-    theta = directions.theta_i[inside]
-    # Incident directions: the set's own θi, or 1° bands where every pair has
-    # its own (the measured set), summed with bincount (not a loop per θi).
-    values, band = np.unique(theta, return_inverse=True)
-    if len(values) > 90:
-        band = np.minimum((np.degrees(theta)).astype(int), 89)
-    count = int(band.max()) + 1
-    f = np.broadcast_to(f, (len(theta), 3))
-    a_ref = np.stack([np.bincount(band, w[:, 0] * rho[inside][:, c], count) for c in range(3)], axis=1)
-    a_fit = np.stack([np.bincount(band, w[:, 0] * f[:, c], count) for c in range(3)], axis=1)
-    ok = a_ref > 1e-12
-    errors = np.abs(a_fit[ok] - a_ref[ok]) / a_ref[ok]
-    return round(float(np.mean(errors)), 4) if errors.size else float("nan")
 
 
 def fit_quality(solution, max_theta_deg: float) -> dict:

@@ -85,8 +85,8 @@ class Solution:
     ``relative_error`` has ``rms`` and ``max`` lists per channel over the
     whole sample set (see :func:`relative_errors`), ``relative_error_fitted``
     the same over the directions the loss saw; ``starts`` the shape value,
-    loss and convergence of every LM run; ``f`` the fitted model's BRDF at
-    every pair of the set, (N, 3) (0 where the reference has no sample).
+    loss and convergence of every LM run; ``reflected_light_error`` the
+    figure of :func:`reflected_light_error`.
     """
 
     params: dict
@@ -96,7 +96,7 @@ class Solution:
     relative_error: dict
     relative_error_fitted: dict
     starts: list = field(default_factory=list)
-    f: np.ndarray | None = None
+    reflected_light_error: float = float("nan")
 
 
 def relative_errors(f, rho, cos_o, weight):
@@ -372,6 +372,42 @@ def _padded(array: np.ndarray, count: int, zero: bool) -> np.ndarray:
     return np.concatenate([array, np.repeat(fill, extra, axis=0)]) if extra else array
 
 
+def shared_inside(directions: DirectionSet, max_theta_deg: float) -> np.ndarray:
+    """Which pairs of ``directions`` the loss sees (θi and θo within the cut-off)."""
+    limit = np.cos(np.radians(max_theta_deg)) - 1e-9
+    return (directions.wi[:, 2] >= limit) & (directions.wo[:, 2] >= limit) & (directions.weight > 0)
+
+
+def reflected_light_error(f: np.ndarray, rho: np.ndarray, directions: DirectionSet, max_theta_deg: float) -> float:
+    """How much more or less light the fitted model reflects than the
+    reference: for each incident direction θi of the set, the relative
+    difference |a_fit − a_ref| / a_ref of a(θi) = ∫ f cos θo dωo over the
+    fitted θo (the set's quadrature weights), averaged over θi and R, G, B.
+    Insensitive to the lobe's exact shape, which the L2 figures weigh heavily.
+
+    ``f`` and ``rho`` are the fitted and the reference BRDF at every pair of
+    ``directions``, (N, 3); pairs where ``rho`` is NaN (not measured) are
+    left out. :func:`solve` computes it for every fit
+    (:attr:`Solution.reflected_light_error`).
+    """
+    inside = shared_inside(directions, max_theta_deg) & np.all(np.isfinite(rho), axis=1)
+    f = np.asarray(f)[inside]
+    w = (directions.weight * directions.cos_theta_o)[inside][:, None]
+    theta = directions.theta_i[inside]
+    # Incident directions: the set's own θi, or 1° bands where every pair has
+    # its own (the measured set), summed with bincount (not a loop per θi).
+    values, band = np.unique(theta, return_inverse=True)
+    if len(values) > 90:
+        band = np.minimum((np.degrees(theta)).astype(int), 89)
+    count = int(band.max()) + 1
+    f = np.broadcast_to(f, (len(theta), 3))
+    a_ref = np.stack([np.bincount(band, w[:, 0] * rho[inside][:, c], count) for c in range(3)], axis=1)
+    a_fit = np.stack([np.bincount(band, w[:, 0] * f[:, c], count) for c in range(3)], axis=1)
+    ok = a_ref > 1e-12
+    errors = np.abs(a_fit[ok] - a_ref[ok]) / a_ref[ok]
+    return round(float(np.mean(errors)), 4) if errors.size else float("nan")
+
+
 def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: DirectionSet, *,
           loss: str = "ngan", max_theta_deg: float = MAX_THETA_DEG, conserve_energy: bool = False,
           chunk: int | None = None, progress=None) -> list[Solution]:
@@ -392,6 +428,7 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
     if not 0.0 < max_theta_deg <= 90.0:
         raise ValueError(f"max_theta_deg must be in (0, 90], got {max_theta_deg}")
     count = len(rhos)
+    originals = rhos
     pairs = -(-len(directions) // PAIR_BUCKET) * PAIR_BUCKET
     # Samples that are NaN (not measured) get zero weight through a mask.
     masks = [np.all(np.isfinite(np.asarray(r)), axis=1) for r in rhos]
@@ -416,16 +453,23 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
             batch["mask"] = jnp.asarray(np.stack([masks[b] for b in block]), dtype=jnp.float64)
             run = executables.compiled(solver, (model.name, model.fresnel, loss, bool(conserve_energy), MAX_STEPS,
                                                 stride), batch, shared)
-            outputs.append(jax.tree.map(np.asarray, run(batch, shared)))
+            out = jax.tree.map(np.asarray, run(batch, shared))
+            # The fitted f at every pair is reduced to one figure per fit here, chunk by
+            # chunk: kept for all fits of a large set it would cost as much memory as the samples.
+            f = out.pop("f")
+            out["reflected_light_error"] = np.array([
+                reflected_light_error(f[j, :len(directions)], np.asarray(originals[b]), directions, max_theta_deg)
+                for j, b in enumerate(block)])
+            outputs.append(out)
             if progress is not None:
                 progress(min(count, lo + chunk) - lo)
     out = jax.tree.map(lambda *xs: np.concatenate(xs)[:count], *outputs)
-    return [_solution(out, b, len(directions)) for b in range(count)]
+    return [_solution(out, b) for b in range(count)]
 
 
-def _solution(out: dict, b: int, pairs: int) -> Solution:
+def _solution(out: dict, b: int) -> Solution:
     return Solution(
-        f=np.broadcast_to(out["f"][b][:pairs], (pairs, 3)),
+        reflected_light_error=float(out["reflected_light_error"][b]),
         params={k: np.asarray(v[b]) for k, v in out["params"].items()},
         loss=float(out["loss"][b]),
         converged=bool(out["ok"][b]) and bool(np.isfinite(out["loss"][b])),

@@ -65,3 +65,26 @@ def test_a_warm_fit_loads_no_mitsuba(tmp_path):
     assert "torrance_sparrow: m = 0.20" in runs[1].stdout
     assert runs[1].stdout.strip().endswith("NO-MITSUBA"), runs[1].stdout
     assert json.loads((tmp_path / "fit.json").read_text())["fit_quality"]["reflected_light_error"] < 0.05
+
+
+def test_solve_reduces_the_fitted_f_to_the_reflected_light_error():
+    """solve() computes reflected_light_error chunk by chunk (it keeps no
+    per-pair f): the figure equals the one computed from the fitted model
+    evaluated afresh, NaN (unmeasured) samples left out."""
+    import numpy as np
+
+    from pbrmodels.fits.directions import sample_set
+    from pbrmodels.fits.models import FitModel
+    from pbrmodels.fits.solve import reflected_light_error, solve
+
+    d = sample_set("default", 80.0)
+    rng = np.random.default_rng(3)
+    rhos = np.stack([np.full((len(d), 3), c / np.pi) * (1.0 + 0.5 * d.wi[:, 2:3] ** 2)
+                     + 0.01 * rng.random((len(d), 3)) for c in (0.2, 0.5, 0.7, 0.3, 0.9)])
+    rhos[1, ::7] = np.nan
+    solutions = solve(FitModel("lambert"), rhos, [{}] * len(rhos), d)
+    for rho, solution in zip(rhos, solutions):
+        f = np.broadcast_to(np.asarray(solution.params["kd"]) / np.pi, rho.shape)
+        expected = reflected_light_error(f, rho, d, 80.0)
+        assert 0.0 < expected < 1.0
+        assert solution.reflected_light_error == expected
