@@ -43,6 +43,23 @@ def _fresh_energy_warnings():
     params._WARNED.clear()
 
 
+@pytest.fixture(scope="session")
+def merl_tables(tmp_path_factory):
+    """{name: (path, MerlData, analytic dict)}: MERL-format files of a Beckmann
+    copper and a red rough plastic (no MERL file is committed or downloaded),
+    tabulated once per session (``tabulate_bsdf`` evaluates 1.46 M bins)."""
+    from helpers import MERL_CONDUCTOR, MERL_PLASTIC
+
+    from pbrmodels import measured
+
+    folder = tmp_path_factory.mktemp("merl-tables")
+    out = {}
+    for name, bsdf in (("conductor", MERL_CONDUCTOR), ("plastic", MERL_PLASTIC)):
+        data = measured.tabulate_bsdf(bsdf, "llvm_ad_rgb")
+        out[name] = (measured.write_merl(folder / f"{name}.binary", data.f, data.valid), data, bsdf)
+    return out
+
+
 @pytest.fixture(scope="module")
 def isolated_fit_cache(tmp_path_factory):
     """A fresh sample cache for one module, and no process-wide JAX

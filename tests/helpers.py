@@ -13,6 +13,12 @@ from pbrmodels.ior import conductor_rgb
 from pbrmodels.validation.evaluate import random_directions  # noqa: F401 - one implementation, re-exported for the tests
 
 
+#: The analytic BSDFs the MERL tests tabulate (the ``merl_tables`` fixture, tests/conftest.py).
+MERL_CONDUCTOR = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"}
+MERL_PLASTIC = {"type": "roughplastic", "distribution": "beckmann", "alpha": 0.1,
+                "diffuse_reflectance": {"type": "rgb", "value": [0.35, 0.12, 0.08]}}
+
+
 def _si(wi: np.ndarray):
     if mi.variant().startswith("scalar"):
         si = mi.SurfaceInteraction3f()

@@ -10,6 +10,8 @@ Mitsuba's ``roughconductor`` / ``roughplastic`` with
 from __future__ import annotations
 
 import json
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,19 +23,18 @@ from pbrmodels.fits.reference import (WAVELENGTHS, eval_bsdf, load_bsdf, sample_
                                       spectra_to_linear_srgb)
 from pbrmodels.errors import UserError
 
-CU = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"}
-PLASTIC = {"type": "roughplastic", "distribution": "beckmann", "alpha": 0.1,
-           "diffuse_reflectance": {"type": "rgb", "value": [0.35, 0.12, 0.08]}}
+from helpers import MERL_CONDUCTOR as CU
+from helpers import MERL_PLASTIC as PLASTIC
 
 
 @pytest.fixture(scope="module")
-def merl_files(tmp_path_factory):
-    """Two MERL-format files: Cu (Beckmann α = 0.2) and a red rough plastic."""
+def merl_files(tmp_path_factory, merl_tables):
+    """Two MERL-format files: Cu (Beckmann α = 0.2) and a red rough plastic, in a folder of their own
+    (the sweep test globs it); copies of the session's tables (tests/conftest.py)."""
     folder = tmp_path_factory.mktemp("merl")
     paths = {}
-    for name, bsdf in (("cu-beckmann-0.2", CU), ("red-plastic-0.1", PLASTIC)):
-        table = measured.tabulate_bsdf(bsdf, "llvm_ad_rgb")
-        paths[name] = measured.write_merl(folder / f"{name}.binary", table.f, table.valid)
+    for name, table in (("cu-beckmann-0.2", "conductor"), ("red-plastic-0.1", "plastic")):
+        paths[name] = Path(shutil.copyfile(merl_tables[table][0], folder / f"{name}.binary"))
     return paths
 
 

@@ -16,21 +16,14 @@ from pbrmodels import measured
 from pbrmodels.errors import UserError
 from pbrmodels.measured import MERL_SCALE, MERL_SHAPE
 
-CONDUCTOR = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"}
-PLASTIC = {"type": "roughplastic", "distribution": "beckmann", "alpha": 0.1,
-           "diffuse_reflectance": {"type": "rgb", "value": [0.35, 0.12, 0.08]}}
+from helpers import MERL_CONDUCTOR as CONDUCTOR
+from helpers import MERL_PLASTIC as PLASTIC
 
 
 @pytest.fixture(scope="session")
-def merl_files(tmp_path_factory):
-    """{name: (path, MerlData, analytic dict)} for a conductor and a plastic, tabulated once."""
-    folder = tmp_path_factory.mktemp("merl")
-    out = {}
-    for name, bsdf in (("conductor", CONDUCTOR), ("plastic", PLASTIC)):
-        data = measured.tabulate_bsdf(bsdf)
-        path = measured.write_merl(folder / f"{name}.binary", data.f, data.valid)
-        out[name] = (path, data, bsdf)
-    return out
+def merl_files(merl_tables):
+    """{name: (path, MerlData, analytic dict)} for a conductor and a plastic, tabulated once (tests/conftest.py)."""
+    return merl_tables
 
 
 def published_index(theta_in, phi_in, theta_out, phi_out):

@@ -36,14 +36,12 @@ CHECKS = ["energy", "albedo_mc", "chi2[θi=0°]", "chi2[θi=45°]", "chi2[θi=80
 
 
 @pytest.fixture(scope="module")
-def merl_file(tmp_path_factory):
-    """A MERL-format table of a Beckmann copper (no MERL file is committed or downloaded)."""
+def merl_file(merl_tables):
+    """A MERL-format table of a Beckmann copper (the session's, tests/conftest.py)."""
     import pbrmodels
-    from pbrmodels import measured
 
     pbrmodels.set_variant("llvm_ad_rgb")
-    data = measured.tabulate_bsdf({"type": "roughconductor", "alpha": 0.2, "material": "Cu"})
-    return measured.write_merl(tmp_path_factory.mktemp("merl") / "cu.binary", data.f, data.valid)
+    return merl_tables["conductor"][0]
 
 
 def test_passes_merl(merl_file):
