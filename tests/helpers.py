@@ -3,54 +3,21 @@ and the same cases through the JAX reference."""
 
 from __future__ import annotations
 
-import drjit as dr
 import jax.numpy as jnp
-import mitsuba as mi
 import numpy as np
 
 import pbrmodels.reference as ref
 from pbrmodels.ior import conductor_rgb
-from pbrmodels.validation.evaluate import random_directions  # noqa: F401 - one implementation, re-exported for the tests
+# One implementation each, re-exported for the tests: directions, and eval_pdf / sample on NumPy arrays.
+from pbrmodels.validation.evaluate import eval_pdf as bsdf_eval_pdf
+from pbrmodels.validation.evaluate import random_directions  # noqa: F401
+from pbrmodels.validation.evaluate import sample as bsdf_sample  # noqa: F401
 
 
 #: The analytic BSDFs the MERL tests tabulate (the ``merl_tables`` fixture, tests/conftest.py).
 MERL_CONDUCTOR = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"}
 MERL_PLASTIC = {"type": "roughplastic", "distribution": "beckmann", "alpha": 0.1,
                 "diffuse_reflectance": {"type": "rgb", "value": [0.35, 0.12, 0.08]}}
-
-
-def _si(wi: np.ndarray):
-    if mi.variant().startswith("scalar"):
-        si = mi.SurfaceInteraction3f()
-        si.wi = mi.Vector3f(*map(float, wi))
-        return si
-    si = dr.zeros(mi.SurfaceInteraction3f, len(wi))
-    si.wi = mi.Vector3f(wi[:, 0], wi[:, 1], wi[:, 2])
-    return si
-
-
-def bsdf_eval_pdf(bsdf, wi: np.ndarray, wo: np.ndarray, ctx=None) -> tuple[np.ndarray, np.ndarray]:
-    """(eval, pdf) of ``bsdf`` at direction pairs (N, 3): eval is f·cos θo, (N, 3)."""
-    ctx = ctx or mi.BSDFContext()
-    wi = np.asarray(wi, np.float32)
-    wo = np.asarray(wo, np.float32)
-    if mi.variant().startswith("scalar"):
-        values, pdfs = [], []
-        for a, b in zip(wi, wo):
-            v, p = bsdf.eval_pdf(ctx, _si(a), mi.Vector3f(*map(float, b)))
-            values.append(list(v))
-            pdfs.append(float(p))
-        return np.asarray(values, np.float64), np.asarray(pdfs, np.float64)
-    v, p = bsdf.eval_pdf(ctx, _si(wi), mi.Vector3f(wo[:, 0], wo[:, 1], wo[:, 2]))
-    return np.asarray(v, np.float64).T.reshape(len(wi), -1), np.asarray(p, np.float64)
-
-
-def bsdf_sample(bsdf, wi: np.ndarray, s1: np.ndarray, s2: np.ndarray, ctx=None):
-    """(wo (N,3), weight (N,3), pdf (N,)) from ``bsdf.sample`` (JIT variants)."""
-    ctx = ctx or mi.BSDFContext()
-    bs, w = bsdf.sample(ctx, _si(wi), mi.Float(s1), mi.Point2f(s2[:, 0], s2[:, 1]))
-    wo = np.asarray(bs.wo, np.float64).T
-    return wo, np.asarray(w, np.float64).T.reshape(len(wi), -1), np.asarray(bs.pdf, np.float64)
 
 
 def reference_f(params: dict, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
