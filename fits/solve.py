@@ -358,8 +358,7 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
 def shared_data(directions: DirectionSet, max_theta_deg: float = MAX_THETA_DEG) -> dict:
     """The direction set as solver data; ``fit_weight`` is its quadrature
     weight with directions beyond ``max_theta_deg`` (θi or θo) left out."""
-    limit = np.cos(np.radians(max_theta_deg)) - 1e-9
-    inside = (directions.wi[:, 2] >= limit) & (directions.wo[:, 2] >= limit)
+    inside = shared_inside(directions, max_theta_deg)
     return {"wi": directions.wi, "wo": directions.wo, "cos_o": directions.cos_theta_o,
             "weight": directions.weight, "fit_weight": np.where(inside, directions.weight, 0.0)}
 
@@ -457,9 +456,9 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
             # The fitted f at every pair is reduced to one figure per fit here, chunk by
             # chunk: kept for all fits of a large set it would cost as much memory as the samples.
             f = out.pop("f")
-            out["reflected_light_error"] = np.array([
-                reflected_light_error(f[j, :len(directions)], np.asarray(originals[b]), directions, max_theta_deg)
-                for j, b in enumerate(block)])
+            errors = [reflected_light_error(f[j, :len(directions)], np.asarray(originals[b]), directions,
+                                            max_theta_deg) for j, b in enumerate(block[:count - lo])]
+            out["reflected_light_error"] = np.array(errors + errors[-1:] * (len(block) - len(errors)))
             outputs.append(out)
             if progress is not None:
                 progress(min(count, lo + chunk) - lo)
