@@ -45,3 +45,28 @@ def load() -> str:
     except OSError:  # pragma: no cover - not on Linux
         return "load unknown"
     return f"load {one:.1f} on {os.cpu_count()} cores"
+
+
+def write_table(name: str, header: list, rows: list, *, command: str, note: str = "") -> "os.PathLike":
+    """Write a benchmark's result table as Markdown to ``docs/benchmarks/NAME.md``.
+
+    The page the docs include says which command produced the table and on
+    which machine (cores, load, date), so that no figure in the guide is
+    copied by hand. ``rows`` are lists of cells (already formatted strings or
+    numbers); ``note`` is a paragraph printed under the table. Returns the path.
+    """
+    import datetime
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parent.parent / "docs" / "benchmarks"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.md"
+    today = datetime.date.today().isoformat()
+    lines = [f"Produced by `{command}` on {today}, {load()}.", "",
+             "| " + " | ".join(str(cell) for cell in header) + " |",
+             "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+    if note:
+        lines += ["", note]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
