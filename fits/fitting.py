@@ -23,7 +23,7 @@ from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import MODEL_NAMES, FitModel
 from pbrmodels.fits.directions import sample_set as named_sample_set
 from pbrmodels.fits.reference import (DEFAULT_VARIANT, check_reference, is_merl, load_bsdf, reference_fresnel,
-                                      sample_reference, samples_cached, sampling_variant)
+                                      reference_samples, samples_cached, sampling_variant)
 from pbrmodels.fits.solve import MAX_THETA_DEG, shared_inside, solve
 
 #: What ``--fit-fresnel`` may ask a Torrance–Sparrow fit to fit.
@@ -133,7 +133,10 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
         ``relative_error`` (``rms`` and ``max`` per
         channel over the whole sample set), ``relative_error_fitted`` (the
         same over the directions the loss saw), ``converged``, ``steps``,
-        ``starts``, ``fresnel``, ``seconds`` and ``sample_set``.
+        ``starts``, ``fresnel``, ``seconds`` and ``sample_set``; for a
+        measured file (``measured``, ``measured_polarized``) also
+        ``reference_artefacts``, what
+        :func:`~pbrmodels.fits.reference.treat_measurement` did to its samples.
 
     Raises
     ------
@@ -168,14 +171,14 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
         # samples (not all zero) were taken from a BSDF that loaded and has a lobe.
         if not is_merl(reference) and not samples_cached(reference, directions, variant):
             check_has_lobe(load_bsdf(reference, variant), reference)
-        rho = sample_reference(reference, directions, variant)
+        rho, artefacts = reference_samples(reference, directions, variant, max_theta_deg)  # measured: treated
         fresnel = reference_fresnel(reference, variant) if model == "torrance_sparrow" else None
         if not np.any(np.all(np.isfinite(rho), axis=1) & shared_inside(directions, max_theta_deg)):
             raise UserError(f"reference {reference}: no sample on the {directions.name} set within "
                             f"θ < {max_theta_deg:g}° (nothing to fit)")
         fit_model, how = _fit_model(model, fresnel.kind if fresnel else "none", fit_fresnel)
         data = fresnel_data(fit_model, fresnel)
-        sampled.append((rho, data, fresnel, how, time.perf_counter() - start))
+        sampled.append((rho, data, fresnel, how, time.perf_counter() - start, artefacts))
         groups.setdefault(fit_model, []).append(index)
 
     # -- fit each group of like models in one batch ---------------------------
@@ -187,12 +190,14 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
                           max_theta_deg=max_theta_deg, conserve_energy=conserve_energy, progress=progress)
         share = (time.perf_counter() - start) / len(members)
         for i, solution in zip(members, solutions):
-            _, _, fresnel, how, sample_seconds = sampled[i]
+            _, _, fresnel, how, sample_seconds, artefacts = sampled[i]
             results[i] = _record(model, references[i], fit_model, solution, fresnel, how, loss,
                                  max_theta_deg, conserve_energy, share + sample_seconds,
                                  sampling_variant(references[i], variant), directions)
             results[i]["sample_set"]["samples"] = _samples(sampled[i][0], directions, max_theta_deg)
             results[i]["fit_quality"]["reflected_light_error"] = solution.reflected_light_error
+            if artefacts is not None:  # a measured file: how its negative values and albedo > 1 were treated
+                results[i]["reference_artefacts"] = artefacts
     failed = [r for r in results if not r["converged"]]
     if failed:
         warnings.warn(f"{len(failed)} of {len(results)} {model} fits did not converge "
@@ -296,6 +301,9 @@ HOW_TO_READ = {
             "reference's albedo, so compare it between fits of one reference only",
     "relative_error / relative_error_fitted": "the per-channel rms and max figures behind fit_quality, over the "
                                               "whole set and over the fitted directions",
+    "reference_artefacts": "measured files only: the share of the reference's samples that were negative (set to "
+                           "0) and that were scaled down because the measured albedo exceeded 1, per R, G, B, "
+                           "over the whole set and over the fitted directions",
     "verify.delta_e_mean": "with --verify: mean CIEDE2000 between the reference and fitted renders; about 1 "
                            "is a just-noticeable difference, above 3-5 clearly visible",
 }

@@ -17,16 +17,27 @@ measure, which the fit leaves out); on any other set the ``merl`` plugin is
 evaluated like every other reference. A relative ``filename`` is resolved
 against the current folder.
 
-Mitsuba's ``measured`` (RGL ``.bsdf``) and ``measured_polarized`` (pBSDF)
-evaluate only in spectral variants, and ``measured_polarized`` only in
-polarized ones: :func:`sampling_variant` picks the spectral counterpart of
-the RGB variant asked for (``llvm_ad_rgb`` → ``llvm_ad_spectral`` /
-``llvm_ad_spectral_polarized``) and refuses, in one line naming the variant
-that works, a spectral or mono variant that cannot evaluate the reference.
-Spectral samples are reduced to linear sRGB by :func:`spectra_to_linear_srgb`
-(the reflectance spectrum under D65 with the CIE 1931 2° observer, then the
-sRGB matrix, colour-science's tables); a polarized sample is the Mueller
-matrix's M00, the response to unpolarized light.
+Mitsuba's ``measured`` plugin reads the RGL-EPFL ``.bsdf`` files (Dupuy and
+Jakob 2018), which come in two kinds: RGB files (``*_rgb.bsdf``, a field
+``rgb``) evaluate in RGB variants only, spectral ones (``*_spec.bsdf``,
+``spectra`` and ``wavelengths``) in spectral variants only. Which one a file
+is, :func:`pbrmodels.measured.read_rgl_header` reads from its field table, and
+:func:`sampling_variant` samples it accordingly: an RGB file in the RGB
+variant asked for, a spectral file in that variant's spectral counterpart
+(``llvm_ad_rgb`` → ``llvm_ad_spectral``). ``measured_polarized`` (pBSDF)
+evaluates only in polarized spectral variants (→ ``llvm_ad_spectral_polarized``).
+A variant that cannot evaluate the reference is refused in one line naming
+the variant that works. Spectral samples are reduced to linear sRGB by
+:func:`spectra_to_linear_srgb` (the reflectance spectrum under D65 with the
+CIE 1931 2° observer, then the sRGB matrix, colour-science's tables); a
+polarized sample is the Mueller matrix's M00, the response to unpolarized light.
+
+Measurements have artefacts a fit must survive (:func:`treat_measurement`):
+RGB data evaluate negative where a colour lies outside the sRGB gamut or the
+interpolation undershoots, and a measured directional albedo can exceed 1.
+Negative values are set to 0; an incident direction whose albedo exceeds 1
+in a channel has that channel scaled to albedo 1. The fit's JSON reports how
+much of the reference each treatment touched (``reference_artefacts``).
 """
 
 from __future__ import annotations
@@ -47,8 +58,8 @@ from pbrmodels.fits.directions import DirectionSet
 DEFAULT_VARIANT = "llvm_ad_rgb"
 #: Roughness parameters that must be positive numbers where given.
 _ROUGHNESS_KEYS = ("alpha", "alpha_u", "alpha_v")
-#: Mitsuba BSDFs that evaluate only in some variant modes: the mode they need.
-SPECTRAL_ONLY = {"measured": "spectral", "measured_polarized": "spectral_polarized"}
+#: Mitsuba's plugins for measured files (RGL-EPFL ``.bsdf``, polarized pBSDF), whose variant the file decides.
+MEASURED_TYPES = ("measured", "measured_polarized")
 #: Variant modes references can be sampled in (the suffix after the backend).
 _MODES = ("spectral_polarized", "mono_polarized", "spectral", "mono", "rgb")
 #: Wavelengths (nm) spectral samples are integrated over, 5 nm apart.
@@ -88,6 +99,8 @@ def check_reference(reference) -> dict:
                         "the sample set assumes an isotropic BSDF")
     if kind == "merl":
         _check_merl_filename(reference)
+    if kind in MEASURED_TYPES:
+        _check_measured_filename(reference)
     material = reference.get("material")
     if material is not None:
         from pbrmodels.ior import check_conductor_material
@@ -111,6 +124,60 @@ def _check_merl_filename(reference: dict) -> None:
         raise UserError(f"MERL file {filename!r}: no such file")
     if path.is_dir():
         raise UserError(f"MERL file {filename!r} is a folder, not a MERL .binary file")
+
+
+def _check_measured_filename(reference: dict) -> None:
+    """A ``measured`` reference names an RGL-EPFL tensor file whose field table
+    reads (:func:`pbrmodels.measured.read_rgl_header`); a ``measured_polarized``
+    one names an existing file."""
+    kind = reference["type"]
+    filename = reference.get("filename")
+    if not isinstance(filename, str) or not filename:
+        raise UserError(f'reference: a "{kind}" reference needs "filename", the path of an RGL-EPFL '
+                        f'{".pbsdf" if kind == "measured_polarized" else ".bsdf"} file')
+    if kind == "measured":
+        rgl_header(reference)
+        return
+    path = Path(filename)
+    if not path.exists():
+        raise UserError(f"pBSDF file {filename!r}: no such file")
+    if path.is_dir():
+        raise UserError(f"pBSDF file {filename!r} is a folder, not a polarized measurement")
+
+
+def rgl_header(reference: dict):
+    """The :class:`~pbrmodels.measured.RglHeader` of a ``measured`` reference's
+    file, read once per file version (path, size, modification time)."""
+    try:
+        key = _file_identity(reference)
+    except OSError:
+        key = (str(Path(reference["filename"]).resolve()), -1, -1)
+    return _read_rgl_header(key)
+
+
+@functools.lru_cache(maxsize=16)
+def _read_rgl_header(key):
+    from pbrmodels.measured import read_rgl_header
+
+    return read_rgl_header(key[0])
+
+
+def is_measured(reference: dict) -> bool:
+    """Whether ``reference`` is a measured file evaluated by Mitsuba (``measured``,
+    ``measured_polarized``): its samples get :func:`treat_measurement`."""
+    return reference.get("type") in MEASURED_TYPES
+
+
+def required_mode(reference: dict) -> str | None:
+    """The variant mode a reference must be sampled in, or None for any:
+    ``"rgb"`` or ``"spectral"`` for a ``measured`` file (as its header says),
+    ``"spectral_polarized"`` for ``measured_polarized``."""
+    kind = reference.get("type")
+    if kind == "measured_polarized":
+        return "spectral_polarized"
+    if kind == "measured":
+        return rgl_header(check_reference(reference)).colour
+    return None
 
 
 def is_merl(reference: dict) -> bool:
@@ -148,22 +215,29 @@ def sampling_variant(reference: dict, variant: str = DEFAULT_VARIANT) -> str:
     """The variant ``reference`` is sampled in when ``variant`` is asked for.
 
     Most references are sampled in ``variant`` itself (RGB, spectral or
-    polarized spectral). Mitsuba's ``measured`` needs a spectral variant and
-    ``measured_polarized`` a polarized spectral one: an RGB ``variant`` is
-    replaced by its counterpart with the same backend; a variant of another
-    mode raises a one-line :class:`UserError` naming the variant that works.
+    polarized spectral). A ``measured`` file decides (:func:`required_mode`):
+    an RGB file is sampled in an RGB ``variant`` itself, a spectral file
+    needs a spectral variant and ``measured_polarized`` a polarized spectral
+    one, for which an RGB ``variant`` is replaced by its counterpart with the
+    same backend. A variant of another mode raises a one-line
+    :class:`UserError` naming the variant that works.
     """
     backend, mode = split_variant(variant)
-    need = SPECTRAL_ONLY.get(reference.get("type"))
+    need = required_mode(reference)
     if need is None:
         if mode.startswith("mono"):
             raise UserError(f"references are sampled in an RGB or spectral variant, not {variant!r}; "
                             f"use --variant {backend}_rgb")
         return variant
     target = variant if mode == need else f"{backend}_{need}"
+    if need == "rgb" and mode != "rgb":
+        raise UserError(f"RGL file {reference['filename']!r} holds RGB data, which Mitsuba's measured plugin "
+                        f"evaluates in RGB variants only, not in {variant!r}: use --variant {target}")
     if mode not in ("rgb", need):
-        raise UserError(f"reference type {reference['type']!r} evaluates only in {need.replace('_', ' ')} "
-                        f"variants, not in {variant!r}: use --variant {target}")
+        what = (f"RGL file {reference['filename']!r} holds spectra, which Mitsuba's measured plugin evaluates"
+                if reference.get("type") == "measured" else f"reference type {reference['type']!r} evaluates")
+        raise UserError(f"{what} only in {need.replace('_', ' ')} variants, not in {variant!r}: "
+                        f"use --variant {target}")
     import mitsuba as mi
 
     if target not in mi.variants():
@@ -332,7 +406,8 @@ def sample_reference(reference: dict, directions: DirectionSet, variant: str = D
 
 
 def _cache_key(reference: dict, directions: DirectionSet, variant: str) -> str:
-    identity = dict(reference, _file=list(_file_identity(reference))) if is_merl(reference) else reference
+    has_file = is_merl(reference) or is_measured(reference)
+    identity = dict(reference, _file=list(_file_identity(reference))) if has_file else reference
     return cache.reference_key(identity, variant, f"{directions.name}-{directions.version}")
 
 
@@ -351,6 +426,124 @@ def _file_identity(reference: dict) -> tuple:
     path = Path(reference["filename"]).resolve()
     stat = path.stat()
     return str(path), stat.st_size, stat.st_mtime_ns
+
+
+# --------------------------------------------------------------------------
+# Artefacts of measured references
+# --------------------------------------------------------------------------
+
+#: What :func:`treat_measurement` does, as the fit's JSON states it.
+TREATMENT = ("negative values set to 0, per channel; where the directional albedo at an incident direction "
+             "exceeds 1 in a channel, that channel's samples there scaled down to albedo 1")
+
+
+def directional_albedo(rho: np.ndarray, directions: DirectionSet) -> tuple[np.ndarray, np.ndarray] | None:
+    """The directional albedo ∫ f cos θo dωo of samples ``rho`` (N, 3) at each
+    incident angle of the default set: (θi (A,) radians, albedo (A, 3)).
+
+    The default set's weights integrate cos θo to π per incident direction
+    (:mod:`pbrmodels.fits.directions`), so albedo(θi) = π Σ w f cos θo / Σ w cos θo
+    over the pairs at θi. None for a set without such per-θi quadrature
+    (``plane``, ``measured``).
+    """
+    if directions.name != "default":
+        return None
+    w = directions.weight * directions.cos_theta_o
+    values, band = np.unique(directions.theta_i, return_inverse=True)
+    norm = np.bincount(band, w, len(values))
+    albedo = np.stack([np.bincount(band, w * rho[:, c], len(values)) for c in range(3)], axis=1)
+    return values, math.pi * albedo / norm[:, None]
+
+
+def treat_measurement(rho: np.ndarray, directions: DirectionSet,
+                      max_theta_deg: float = 80.0) -> tuple[np.ndarray, dict]:
+    """The samples of a measured reference made fit to fit, and what that changed.
+
+    1. Negative values are set to 0, channel by channel (a BRDF is not
+       negative; Mitsuba's ``measured`` evaluates RGB files negative where a
+       colour lies outside the sRGB gamut, e.g. the blue of a saturated
+       yellow, or where its interpolation undershoots). The pair stays in the
+       fit with its other channels untouched.
+    2. On the default set (:func:`directional_albedo`), an incident direction
+       whose albedo exceeds 1 in a channel has that channel's samples scaled
+       by 1 / albedo: the lobe keeps its shape, the reflected light is
+       clipped to what came in. Empirical models with kd + ks ≤ 1 cannot
+       reflect more, and a measurement that does is in error (typically at
+       grazing incidence).
+
+    Parameters
+    ----------
+    rho : numpy.ndarray
+        (N, 3) BRDF samples at ``directions`` (NaN where not measured).
+    directions : DirectionSet
+    max_theta_deg : float
+        The fit's cut-off: the ``*_fitted`` fractions count the pairs the loss sees.
+
+    Returns
+    -------
+    rho : numpy.ndarray
+        The treated samples.
+    record : dict
+        ``treatment`` (:data:`TREATMENT`); per channel R, G, B:
+        ``negative_fraction`` (share of the pairs with a negative value) and
+        ``negative_fraction_fitted`` (of the pairs within the cut-off),
+        ``negative_light_fraction`` (Σ w cos θo |ρ⁻| / Σ w cos θo |ρ| over
+        the fitted pairs: the part of the measurement's magnitude that was
+        negative), ``most_negative`` (sr⁻¹); ``albedo`` (θi in degrees and the
+        albedo per θi after step 1, or None), ``albedo_max``,
+        ``clipped_fraction`` / ``clipped_fraction_fitted`` (share of the
+        pairs scaled in step 2) and ``clipped_theta_i_deg``.
+    """
+    from pbrmodels.fits.solve import shared_inside
+
+    rho = np.asarray(rho, dtype=np.float64)
+    finite = np.all(np.isfinite(rho), axis=1)
+    inside = shared_inside(directions, max_theta_deg) & finite
+    negative = (rho < 0) & finite[:, None]
+    treated = np.where(negative, 0.0, rho)
+
+    def share(mask, rows):
+        return [round(float(np.count_nonzero(mask[rows, c]) / max(1, np.count_nonzero(rows))), 6)
+                for c in range(3)]
+
+    w = (directions.weight * directions.cos_theta_o)[inside][:, None]
+    magnitude = np.sum(w * np.abs(rho[inside]), axis=0)
+    below = np.sum(w * np.fmax(-rho[inside], 0.0), axis=0)
+    record = {
+        "treatment": TREATMENT,
+        "negative_fraction": share(negative, finite),
+        "negative_fraction_fitted": share(negative, inside),
+        "negative_light_fraction": [round(float(b / m), 6) if m > 0 else 0.0 for b, m in zip(below, magnitude)],
+        "most_negative": [round(float(min(0.0, np.min(rho[finite, c], initial=0.0))), 6) for c in range(3)],
+    }
+    albedo = directional_albedo(np.where(finite[:, None], treated, 0.0), directions)
+    clipped = np.zeros_like(negative)
+    if albedo is None:
+        record.update(albedo=None, albedo_max=None, clipped_theta_i_deg=[])
+    else:
+        theta, value = albedo
+        scale = np.where(value > 1.0, 1.0 / np.where(value > 1.0, value, 1.0), 1.0)  # (A, 3)
+        _, band = np.unique(directions.theta_i, return_inverse=True)
+        treated = treated * scale[band]
+        clipped = (scale[band] < 1.0) & finite[:, None]
+        record.update(
+            albedo={"theta_i_deg": [round(float(np.degrees(t)), 3) for t in theta],
+                    "rgb": [[round(float(v), 5) for v in row] for row in value]},
+            albedo_max=[round(float(v), 5) for v in value.max(axis=0)],
+            clipped_theta_i_deg=[round(float(np.degrees(t)), 3) for t in theta[np.any(value > 1.0, axis=1)]])
+    record["clipped_fraction"] = share(clipped, finite)
+    record["clipped_fraction_fitted"] = share(clipped, inside)
+    return treated, record
+
+
+def reference_samples(reference: dict, directions: DirectionSet, variant: str = DEFAULT_VARIANT,
+                      max_theta_deg: float = 80.0) -> tuple[np.ndarray, dict | None]:
+    """:func:`sample_reference`, then for a measured file (``measured``,
+    ``measured_polarized``) :func:`treat_measurement`: (samples, its record or None)."""
+    rho = sample_reference(reference, directions, variant)
+    if not is_measured(reference):
+        return rho, None
+    return treat_measurement(rho, directions, max_theta_deg)
 
 
 # --------------------------------------------------------------------------
@@ -395,7 +588,7 @@ def reference_fresnel(reference: dict, variant: str = DEFAULT_VARIANT) -> Fresne
     ``dielectric``, ``roughplastic``, ``plastic``): the relative index
     ``eta`` the plugin computed from ``int_ior``/``ext_ior``.
     """
-    if is_merl(reference) or reference.get("type") in SPECTRAL_ONLY:
+    if is_merl(reference) or is_measured(reference):
         return Fresnel("none")  # a table has no Fresnel term to borrow
     key = cache.reference_key(reference, variant, "fresnel")
     record = cache.load_record(key)

@@ -1,4 +1,5 @@
-r"""Measured BRDFs: the MERL ``.binary`` format and the half/diff angles it is indexed by.
+r"""Measured BRDFs: the MERL ``.binary`` format and the half/diff angles it is
+indexed by, and the header of RGL-EPFL ``.bsdf`` tensor files.
 
 The MERL database (Matusik, Pfister, Brand, McMillan, "A Data-Driven
 Reflectance Model", SIGGRAPH 2003) stores an isotropic BRDF as a table over
@@ -26,6 +27,13 @@ The angle maps are written once over an array namespace (:data:`NUMPY_OPS`
 here, the plugin passes Dr.Jit's), so numpy and Dr.Jit code compute the same
 numbers.
 
+RGL-EPFL ``.bsdf`` files (Dupuy and Jakob 2018) are Mitsuba tensor files that
+its ``measured`` plugin evaluates; :func:`read_rgl_header` reads their field
+table only (names, types, shapes, offsets), which says whether a file holds
+RGB data (a field ``rgb``: an RGB variant evaluates it) or spectra (fields
+``spectra`` and ``wavelengths``: a spectral variant), and refuses in one line
+what Mitsuba would refuse with a parser trace or read past the end of.
+
 Conventions: Mitsuba's local frame (normal = +z); ``wi`` and ``wo`` are unit
 vectors, and the difference vector is ``wi`` seen from the half vector (for
 a reciprocal BRDF the choice of ``wi`` or ``wo`` only maps φd to φd + π).
@@ -36,6 +44,9 @@ S. Rusinkiewicz, "A New Change of Variables for Efficient BRDF
 Representation", Eurographics Workshop on Rendering, 1998.
 W. Matusik, H. Pfister, M. Brand, L. McMillan, "A Data-Driven Reflectance
 Model", ACM Transactions on Graphics 22(3), 2003.
+J. Dupuy, W. Jakob, "An Adaptive Parameterization for Efficient Material
+Acquisition and Rendering", ACM Transactions on Graphics 37(6) (SIGGRAPH
+Asia), 2018.
 """
 
 from __future__ import annotations
@@ -482,3 +493,154 @@ def tabulate_bsdf(bsdf, variant: str = "llvm_ad_rgb") -> MerlData:
     finally:
         if mi.variant() != previous and previous is not None:
             mi.set_variant(previous)
+
+
+# ---------------------------------------------------------------- RGL-EPFL tensor files
+
+#: The first 12 bytes of a Mitsuba tensor file.
+TENSOR_MAGIC = b"tensor_file\0"
+
+#: Tensor-file field types (Mitsuba's ``Struct`` type codes) as numpy types.
+TENSOR_DTYPES = {1: "u1", 2: "i1", 3: "<u2", 4: "<i2", 5: "<u4", 6: "<i4", 7: "<u8", 8: "<i8",
+                 9: "<f2", 10: "<f4", 11: "<f8"}
+
+#: The fields Mitsuba's ``measured`` plugin reads from every file (then ``rgb``, or ``spectra`` and
+#: ``wavelengths``).
+RGL_FIELDS = ("description", "theta_i", "phi_i", "ndf", "sigma", "vndf", "luminance", "jacobian")
+
+_TENSOR_PREAMBLE = 12 + 2 + 4  # magic, version (2 bytes), field count
+
+
+@dataclass(frozen=True)
+class TensorField:
+    """One field of a tensor file: numpy ``dtype``, ``shape``, byte ``offset`` in the file."""
+
+    dtype: np.dtype
+    shape: tuple
+    offset: int
+
+    @property
+    def nbytes(self) -> int:
+        """The field's size in bytes."""
+        return int(np.prod(self.shape, dtype=np.int64)) * self.dtype.itemsize
+
+
+@dataclass(frozen=True)
+class RglHeader:
+    """The field table of an RGL-EPFL ``.bsdf`` file (:func:`read_rgl_header`).
+
+    Attributes
+    ----------
+    path : str
+        The file.
+    fields : dict of str to TensorField
+        Every field, by name.
+    description : str
+        The material's description stored in the file.
+    """
+
+    path: str
+    fields: dict
+    description: str
+
+    @property
+    def colour(self) -> str:
+        """``"spectral"`` for a file with ``wavelengths`` (Mitsuba evaluates it in spectral variants
+        only), ``"rgb"`` otherwise (RGB variants only)."""
+        return "spectral" if "wavelengths" in self.fields else "rgb"
+
+    @property
+    def isotropic(self) -> bool:
+        """Whether the measurement is isotropic (at most two φi slices, as Mitsuba decides)."""
+        return self.fields["phi_i"].shape[0] <= 2
+
+    @property
+    def resolution(self) -> tuple:
+        """(φi, θi, channels or wavelengths, u, v) of the ``rgb`` / ``spectra`` field."""
+        return self.fields["spectra" if self.colour == "spectral" else "rgb"].shape
+
+
+def read_rgl_header(path: str | os.PathLike) -> RglHeader:
+    """Read the field table of an RGL-EPFL ``.bsdf`` tensor file, without its data.
+
+    The layout is Mitsuba's ``TensorFile`` (``src/core/tensor.cpp``): the
+    12 bytes ``tensor_file\\0``, a version (two bytes, 1 0), a little-endian
+    uint32 field count, then per field its name (uint16 length, bytes), the
+    number of dimensions (uint16), the type code (uint8, :data:`TENSOR_DTYPES`),
+    the data's byte offset (uint64) and the shape (uint64 each).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    RglHeader
+
+    Raises
+    ------
+    pbrmodels.errors.UserError
+        One line naming the file: missing, a folder, unreadable, not a tensor
+        file, truncated (the field table or a field's data runs past the end
+        of the file), or lacking a field that Mitsuba's ``measured`` plugin
+        reads (:data:`RGL_FIELDS`, then ``rgb`` or ``spectra`` and ``wavelengths``).
+    """
+    import struct
+
+    path = Path(path)
+    name = f"RGL file {str(path)!r}"
+    if not path.exists():
+        raise UserError(f"{name}: no such file")
+    if path.is_dir():
+        raise UserError(f"{name} is a folder, not an RGL-EPFL .bsdf file")
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as file:
+            head = file.read(min(size, 1 << 16))  # the field table of an RGL file is about 500 bytes
+    except OSError as error:
+        raise UserError(f"{name}: cannot read it ({error.strerror or error})") from None
+    if not head.startswith(TENSOR_MAGIC):
+        if len(head) < len(TENSOR_MAGIC) and TENSOR_MAGIC.startswith(head):
+            raise UserError(f"{name} is truncated: {size} bytes, shorter than the tensor-file header")
+        raise UserError(f"{name} is not an RGL-EPFL tensor file (it does not start with 'tensor_file'); "
+                        "Mitsuba's measured plugin reads the .bsdf files of the RGL material database")
+    truncated = f"{name} is truncated: {size} bytes"
+    if len(head) < _TENSOR_PREAMBLE:
+        raise UserError(f"{truncated}, shorter than the tensor-file header")
+    if head[12] != 1:
+        raise UserError(f"{name}: unknown tensor-file version {head[12]}.{head[13]} (Mitsuba reads 1.0)")
+    (count,) = struct.unpack_from("<I", head, 14)
+    fields, at = {}, _TENSOR_PREAMBLE
+    try:
+        for _ in range(count):
+            (length,) = struct.unpack_from("<H", head, at)
+            label = head[at + 2: at + 2 + length].decode("utf-8", "replace")
+            at += 2 + length
+            ndim, code, offset = struct.unpack_from("<HBQ", head, at)
+            at += 11
+            shape = struct.unpack_from(f"<{ndim}Q", head, at)
+            at += 8 * ndim
+            if code not in TENSOR_DTYPES:
+                raise UserError(f"{name}: field {label!r} has an unknown type code {code}")
+            fields[label] = TensorField(np.dtype(TENSOR_DTYPES[code]), tuple(int(n) for n in shape), int(offset))
+    except struct.error:
+        raise UserError(f"{truncated}, shorter than its field table ({count} fields)") from None
+    for label, field in fields.items():
+        if field.offset + field.nbytes > size:
+            raise UserError(f"{truncated}: field {label!r} needs bytes up to {field.offset + field.nbytes}")
+    colour = ("spectra", "wavelengths") if "wavelengths" in fields else ("rgb",)
+    missing = [f for f in RGL_FIELDS + colour if f not in fields]
+    if missing:
+        what = "neither 'rgb' nor 'spectra' and 'wavelengths'" if missing == ["rgb"] else \
+            "no field " + ", ".join(repr(f) for f in missing)
+        raise UserError(f"{name} is a tensor file but not an RGL-EPFL measurement: it has {what}")
+    data = fields["rgb"] if "rgb" in fields else fields["spectra"]
+    if len(data.shape) != 5 or ("rgb" in fields and data.shape[2] != 3):
+        raise UserError(f"{name}: field {colour[0]!r} has shape {list(data.shape)}, expected "
+                        f"[φi, θi, {'3' if 'rgb' in fields else 'wavelengths'}, u, v]")
+    d = fields["description"]
+    with path.open("rb") as file:
+        file.seek(d.offset)
+        description = file.read(d.nbytes).decode("utf-8", "replace")
+    return RglHeader(path=str(path), fields=fields, description=description)
