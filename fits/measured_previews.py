@@ -1,10 +1,14 @@
 """Measured materials beside their fits, in image space: the report's
 ``--measured DIR`` section.
 
-Every MERL file of a folder is fitted by each model on its own bins
-(``--sample-set measured``), then the material preview scene
-(:func:`pbrmodels.scenes.material_preview`) is rendered with the ``merl``
-plugin and with every fitted model at the same resolution, spp and seed.
+Every MERL file (``*.binary``) of a folder is fitted by each model on its
+own bins (``--sample-set measured``), every RGL-EPFL file (``*.bsdf``) on
+the default set in the variant its file needs (RGB or spectral, its
+negative values and albedo > 1 treated as
+:func:`pbrmodels.fits.reference.treat_measurement` says). Then the material
+preview scene (:func:`pbrmodels.scenes.material_preview`) is rendered with
+the measurement (the ``merl`` plugin, or Mitsuba's ``measured`` in the
+file's variant) and with every fitted model at the same resolution, spp and seed.
 Each fit's render is compared with the measured material's by CIEDE2000
 (:func:`pbrmodels.compare.delta_E_2000`, renders clipped to [0, 1] as the
 PNGs show them, as :mod:`pbrmodels.fits.verify` does).
@@ -29,16 +33,30 @@ MODELS = ("lambert", "phong", "blinnphong", "torrance_sparrow")
 HEAT_MAX = 10.0
 
 
-def merl_files(folder) -> list[Path]:
-    """The MERL files (``*.binary``) of ``folder``, sorted; a one-line
-    :class:`UserError` for a missing folder or one without any."""
+#: Measured files a ``--measured`` folder may hold: suffix → reference type.
+SUFFIXES = {".binary": "merl", ".bsdf": "measured"}
+
+
+def measured_files(folder) -> list[Path]:
+    """The measured files of ``folder``, MERL (``*.binary``) and RGL-EPFL
+    (``*.bsdf``), sorted by name; a one-line :class:`UserError` for a missing
+    folder or one without any."""
     folder = Path(folder)
     if not folder.is_dir():
         raise UserError(f"--measured {str(folder)!r}: no such folder")
-    files = sorted(folder.glob("*.binary"))
+    files = sorted((p for p in folder.iterdir() if p.suffix in SUFFIXES and p.is_file()), key=lambda p: p.name)
     if not files:
-        raise UserError(f"--measured {str(folder)!r}: no MERL file (*.binary) in it")
+        raise UserError(f"--measured {str(folder)!r}: no measured file (MERL *.binary or RGL-EPFL *.bsdf) in it")
     return files
+
+
+def measured_reference(path) -> dict:
+    """The reference dictionary of a measured file: ``merl`` for ``.binary``,
+    ``measured`` for ``.bsdf``; its file checked (one-line errors)."""
+    from pbrmodels.fits.reference import check_reference
+
+    path = Path(path)
+    return check_reference({"type": SUFFIXES[path.suffix], "filename": str(path.resolve())})
 
 
 def measured_previews(folder, out_dir, *, models=MODELS, resolution=(320, 240), spp: int = 128,
@@ -48,7 +66,7 @@ def measured_previews(folder, out_dir, *, models=MODELS, resolution=(320, 240), 
     Parameters
     ----------
     folder : path
-        A folder of MERL ``.binary`` files.
+        A folder of MERL ``.binary`` and RGL-EPFL ``.bsdf`` files.
     out_dir : path
         Where the renders go (layout in the module docstring).
     models : sequence of str
@@ -62,7 +80,10 @@ def measured_previews(folder, out_dir, *, models=MODELS, resolution=(320, 240), 
     -------
     list of dict
         One per material: ``material`` (the file name without
-        ``.binary``), ``file``, ``measured`` (its PNG and EXR), and
+        ``.binary`` / ``.bsdf``), ``file``, ``format`` (``"MERL"``,
+        ``"RGL rgb"`` or ``"RGL spectral"``), ``variant`` (of the
+        measurement's render), ``artefacts`` (an RGL file's
+        ``reference_artefacts``, else None), ``measured`` (its PNG and EXR), and
         ``fits``, one per model with ``model``, ``params``, the fit's
         relative RMS error (``rms_fitted``), ``delta_e_mean``,
         ``delta_e_p95`` and the PNG, EXR and ΔE map paths.
@@ -72,28 +93,31 @@ def measured_previews(folder, out_dir, *, models=MODELS, resolution=(320, 240), 
     from pbrmodels.compare import delta_E_2000, false_colour
     from pbrmodels.exr import write_exr
     from pbrmodels.fits.fitting import FitWarning, fit
-    from pbrmodels.fits.reference import activate
+    from pbrmodels.fits.reference import activate, is_merl, rgl_header, sampling_variant
     from pbrmodels.imaging import write_png
     from pbrmodels.render import render_scene
     from pbrmodels.scenes import material_preview
 
-    files = merl_files(folder)
+    files = measured_files(folder)
     out_dir = Path(out_dir)
     sections = []
-    for path in files:
-        name = path.name[: -len(".binary")]
-        reference = {"type": "merl", "filename": str(path.resolve())}
+    references = [measured_reference(path) for path in files]  # every file's one-line error before any fit
+    for path, reference in zip(files, references):
+        name = path.name.removesuffix(path.suffix)
         if progress:
             progress(f"measured material {name}: fitting {', '.join(models)}")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FitWarning)
-            fits = [fit(model, reference, sample_set="measured", variant=variant) for model in models]
-        activate(variant)
+            fits = [fit(model, reference, sample_set="measured" if is_merl(reference) else "default",
+                        variant=variant) for model in models]
+        measured_variant = sampling_variant(reference, variant)  # an RGL file's own RGB or spectral variant
         folder_out = out_dir / name
         renders = {}
         for label, bsdf in [("measured", reference)] + [(f["model"], f["bsdf"]) for f in fits]:
+            render_variant = measured_variant if label == "measured" else variant
+            activate(render_variant)
             image, metadata = render_scene(material_preview(bsdf, tuple(resolution)), spp=spp, seed=seed,
-                                           variant=variant)
+                                           variant=render_variant)
             image = image[..., :3]
             write_exr(folder_out / f"{label}.exr", image, {**metadata, "bsdf": bsdf})
             write_png(folder_out / f"{label}.png", image)
@@ -110,7 +134,10 @@ def measured_previews(folder, out_dir, *, models=MODELS, resolution=(320, 240), 
                 "png": str(folder_out / f"{f['model']}.png"), "exr": str(folder_out / f"{f['model']}.exr"),
                 "delta_e_png": str(folder_out / f"{f['model']}.delta_e.png"),
             })
-        sections.append({"material": name, "file": str(path), "samples": fits[0]["sample_set"]["samples"],
+        fmt = "MERL" if is_merl(reference) else f"RGL {rgl_header(reference).colour}"
+        sections.append({"material": name, "file": str(path), "format": fmt, "variant": measured_variant,
+                         "artefacts": fits[0].get("reference_artefacts"),
+                         "samples": fits[0]["sample_set"]["samples"],
                          "measured": {"png": str(folder_out / "measured.png"),
                                       "exr": str(folder_out / "measured.exr")},
                          "resolution": list(resolution), "spp": spp, "seed": seed, "fits": rows})

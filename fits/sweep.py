@@ -19,10 +19,12 @@ of its lists (in the order written). ``models`` defaults to all four,
 ``loss`` to ``"ngan"``; ``max_theta_deg``, ``conserve_energy`` and
 ``fit_fresnel`` are passed on to :func:`~pbrmodels.fits.fitting.fit_references`.
 
-Measured materials: a ``merl`` entry's ``filename`` may be a list of MERL
-files or a glob pattern (``"merl/*.binary"``), relative to the config
-file's folder; every file is one reference, named in the tables by its
-file name without ``.binary``. ``sample_set`` (``"default"`` or
+Measured materials: the ``filename`` of a ``merl`` entry (MERL tables) or
+of a ``measured`` entry (RGL-EPFL ``.bsdf`` files, each sampled in the
+variant its file needs) may be a list of files or a glob pattern
+(``"merl/*.binary"``, ``"rgl/*_rgb.bsdf"``), relative to the config file's
+folder; every file is one reference, named in the tables by its file name
+without ``.binary`` / ``.bsdf``. ``sample_set`` (``"default"`` or
 ``"measured"``) picks the fits' sample set; it defaults to the MERL tables'
 own bins for a sweep of MERL files only (:func:`~pbrmodels.fits.fitting.fit_references`).
 
@@ -48,6 +50,8 @@ from pbrmodels.fits.fitting import FitWarning, check_model, fit_references
 from pbrmodels.fits.models import MODEL_NAMES
 from pbrmodels.fits.reference import check_reference
 
+#: Reference types whose ``filename`` may be a glob pattern or a list (measured files), and their suffix.
+FILE_TYPES = {"merl": ".binary", "measured": ".bsdf"}
 _OPTIONS = ("max_theta_deg", "conserve_energy", "fit_fresnel", "variant", "sample_set")
 CSV_COLUMNS = ("type", "material", "distribution", "alpha", "model", "loss_function", "loss",
                "kd_r", "kd_g", "kd_b", "ks_r", "ks_g", "ks_b", "n", "m", "fresnel",
@@ -89,8 +93,8 @@ def load_config(path) -> dict:
 
 
 def resolve_merl_paths(config, folder: Path):
-    """``config`` with the relative ``filename`` patterns of its ``merl``
-    entries made absolute against ``folder`` (the config file's)."""
+    """``config`` with the relative ``filename`` patterns of its ``merl`` and
+    ``measured`` entries made absolute against ``folder`` (the config file's)."""
     if not isinstance(config, dict) or not isinstance(config.get("references"), list):
         return config
 
@@ -99,7 +103,7 @@ def resolve_merl_paths(config, folder: Path):
 
     entries = []
     for entry in config["references"]:
-        if isinstance(entry, dict) and entry.get("type") == "merl" and "filename" in entry:
+        if isinstance(entry, dict) and entry.get("type") in FILE_TYPES and "filename" in entry:
             names = entry["filename"]
             entry = dict(entry, filename=[absolute(n) for n in names] if isinstance(names, list) else absolute(names))
         entries.append(entry)
@@ -124,8 +128,8 @@ def check_config(config, source: str = "sweep config") -> dict:
     return config
 
 
-def _merl_files(pattern) -> list:
-    """A ``merl`` entry's filename(s) with glob patterns expanded (sorted)."""
+def _measured_files(pattern, kind: str = "merl") -> list:
+    """A ``merl`` or ``measured`` entry's filename(s) with glob patterns expanded (sorted)."""
     import glob
 
     names = pattern if isinstance(pattern, list) else [pattern]
@@ -134,7 +138,8 @@ def _merl_files(pattern) -> list:
         if isinstance(name, str) and glob.has_magic(name):
             matches = sorted(glob.glob(name))
             if not matches:
-                raise UserError(f"sweep config: MERL pattern {name!r} matches no file")
+                what = "MERL" if kind == "merl" else "RGL"
+                raise UserError(f"sweep config: {what} pattern {name!r} matches no file")
             out += matches
         else:
             out.append(name)
@@ -143,13 +148,13 @@ def _merl_files(pattern) -> list:
 
 def expand_references(entries: list) -> list[dict]:
     """Every top-level list of an entry is a grid axis (Cartesian product);
-    a ``merl`` entry's glob pattern is expanded into one axis value per file."""
+    a ``merl`` or ``measured`` entry's glob pattern is expanded into one axis value per file."""
     out = []
     for entry in entries:
         if not isinstance(entry, dict):
             raise UserError(f"sweep reference must be a JSON object, got {entry!r}")
-        if entry.get("type") == "merl" and "filename" in entry:
-            entry = dict(entry, filename=_merl_files(entry["filename"]))
+        if entry.get("type") in FILE_TYPES and "filename" in entry:
+            entry = dict(entry, filename=_measured_files(entry["filename"], entry["type"]))
         axes = [k for k, v in entry.items() if isinstance(v, list)]
         for values in itertools.product(*(entry[k] for k in axes)):
             out.append({**entry, **dict(zip(axes, values))})
@@ -176,10 +181,11 @@ def row_of(result: dict) -> dict:
 
 def material_name(reference: dict) -> str:
     """The table's name of a reference's material: a conductor preset, or a
-    MERL file's name without ``.binary``."""
-    if reference.get("type") == "merl":
+    measured file's name without ``.binary`` (MERL) or ``.bsdf`` (RGL)."""
+    suffix = FILE_TYPES.get(reference.get("type"))
+    if suffix is not None:
         name = Path(str(reference.get("filename", ""))).name
-        return name[: -len(".binary")] if name.endswith(".binary") else name
+        return name.removesuffix(suffix)
     return reference.get("material", "")
 
 
@@ -239,7 +245,7 @@ def run_sweep(config: dict, folder, *, progress: bool = True, executor=None,
              "not_converged": [i for i, r in enumerate(results) if not r["converged"]],
              "plots": ["n_vs_alpha.png", "m_vs_alpha.png", "error_vs_alpha.png"],
              "fits": [{k: v for k, v in r.items() if k != "versions"} for r in results]}
-    measured_rows = [row for row in rows if row["type"] == "merl"]
+    measured_rows = [row for row in rows if row["type"] in FILE_TYPES]
     if measured_rows:
         materials, models, errors = material_table(measured_rows)
         table["plots"].append("error_by_material.png")

@@ -628,7 +628,7 @@ def read_rgl_header(path: str | os.PathLike) -> RglHeader:
         raise UserError(f"{truncated}, shorter than its field table ({count} fields)") from None
     for label, field in fields.items():
         if field.offset + field.nbytes > size:
-            raise UserError(f"{truncated}: field {label!r} needs bytes up to {field.offset + field.nbytes}")
+            raise UserError(f"{truncated}, but its field {label!r} ends at byte {field.offset + field.nbytes}")
     colour = ("spectra", "wavelengths") if "wavelengths" in fields else ("rgb",)
     missing = [f for f in RGL_FIELDS + colour if f not in fields]
     if missing:

@@ -157,7 +157,7 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
     error at this quality (``target_error`` replaces it for every render),
     its spp, ``max_spp`` or ``max_time`` seconds; ``executor`` (a
     :mod:`pbrmodels.distributed` executor) runs the passes, in-process by default.
-    ``measured`` (a folder of MERL files) adds the measured materials beside
+    ``measured`` (a folder of MERL and RGL-EPFL files) adds the measured materials beside
     their fitted models (:func:`pbrmodels.fits.measured_previews.measured_previews`;
     ``measured_options`` overrides its ``models``, ``resolution``, ``spp``).
     """
@@ -175,9 +175,10 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
         raise UserError("nothing to report: no scenes, --no-previews and --no-fits")
     check_manifests(selected, manifests, quality)
     if measured is not None:
-        from pbrmodels.fits.measured_previews import merl_files
+        from pbrmodels.fits.measured_previews import measured_files, measured_reference
 
-        merl_files(measured)  # a missing or empty folder fails before any render
+        for path in measured_files(measured):  # a missing or empty folder, a bad file: one line before any render
+            measured_reference(path)
     preview_settings = {**PREVIEW_SETTINGS[quality], **(preview_options or {})}
     scene_renders = sum(len(m.renders) for m in selected)
     from pbrmodels.preview import preview_materials
@@ -579,8 +580,10 @@ def _measured_html(report: Report) -> str:
     """Each measured material's render beside its fitted models' renders, with ΔE2000."""
     e = html.escape
     out = ["<h2 id='measured'>Measured materials beside their fits</h2>",
-           "<p>Each MERL material (<code>merl</code> plugin) in the material preview scene, then every model "
-           "fitted to it on the table's own bins (<code>--sample-set measured</code>, θ &lt; 80°), rendered at "
+           "<p>Each measured material in the material preview scene (a MERL table with the <code>merl</code> "
+           "plugin, an RGL-EPFL file with Mitsuba's <code>measured</code> in the variant it needs), then every "
+           "model fitted to it (a MERL table on its own bins, <code>--sample-set measured</code>; an RGL file on "
+           "the default set, negative values set to 0; θ &lt; 80°), rendered at "
            "the same settings; ΔE2000 (mean and 95th percentile) of each fit's render against the measured "
            "one, and the fit's relative RMS error of f cos θo in BRDF space.</p>"]
     for m in report.measured:
@@ -589,7 +592,8 @@ def _measured_html(report: Report) -> str:
         width, height = m["resolution"]
         png = _rel(Path(m["measured"]["png"]), report)
         out.append(f"<figure><a href='{e(png)}'><img src='{e(png)}' width='{width}' height='{height}' "
-                   f"alt='{e(m['material'])}'></a><figcaption><b>measured</b>MERL table</figcaption></figure>")
+                   f"alt='{e(m['material'])}'></a><figcaption><b>measured</b>{e(m.get('format', 'MERL'))}"
+                   f"{_artefacts_caption(m.get('artefacts'))}</figcaption></figure>")
         for f in m["fits"]:
             png = _rel(Path(f["png"]), report)
             heat = _rel(Path(f["delta_e_png"]), report)
@@ -599,6 +603,15 @@ def _measured_html(report: Report) -> str:
                        f"BRDF rel. RMS {f['rms_fitted']:.3f} · <a href='{e(heat)}'>ΔE map</a></figcaption></figure>")
         out.append("</div>")
     return "\n".join(out)
+
+
+def _artefacts_caption(artefacts: dict | None) -> str:
+    """An RGL file's treated artefacts, for its caption: the negative share per channel, the albedo clipped."""
+    if not artefacts:
+        return ""
+    negative = "/".join(f"{v:.1%}" for v in artefacts["negative_fraction_fitted"])
+    clipped = "/".join(f"{v:.1%}" for v in artefacts["clipped_fraction_fitted"])
+    return f"<br>negative (set to 0), R/G/B: {negative}; albedo &gt; 1 (scaled): {clipped}"
 
 
 def _comparison_html(c: ComparisonResult, report: Report) -> str:

@@ -18,8 +18,8 @@ def add_arguments(parser):
                         help="leave out the material previews")
     parser.add_argument("--no-fits", dest="fits", action="store_false", help="leave out the default fits")
     parser.add_argument("--measured", metavar="DIR",
-                        help="add a section: every MERL file (*.binary) in DIR in the preview scene beside "
-                             "its fitted models, with ΔE2000")
+                        help="add a section: every measured file in DIR (MERL *.binary, RGL-EPFL *.bsdf) in "
+                             "the preview scene beside its fitted models, with ΔE2000")
     from pbrmodels.commands._options import add_convergence_options, add_distribution_options
 
     add_convergence_options(parser)

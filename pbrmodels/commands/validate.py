@@ -28,8 +28,8 @@ def add_arguments(parser):
                              "function that is called again after every variant switch)")
     parser.add_argument("--out", metavar="DIR", help="write DIR/validation.json and DIR/index.html with plots")
     parser.add_argument("--variant", default=None,
-                        help="a JIT Mitsuba variant (default: llvm_ad_rgb); its scalar_* counterpart is "
-                             "the reference of the scalar-vs-JIT check")
+                        help="a JIT Mitsuba variant (default: llvm_ad_rgb, or the one a measured file needs); "
+                             "its scalar_* counterpart is the reference of the scalar-vs-JIT check")
     parser.add_argument("--quick", action="store_true",
                         help="reduced settings (4-16x fewer samples, fewer angles, coarser grids): a smoke test")
     parser.add_argument("--json", action="store_true", help="print the verdicts as JSON (without the plot data) instead of the table")
@@ -58,10 +58,10 @@ def parse_bsdf(text: str) -> dict:
 
 
 def run(args) -> int:
-    from pbrmodels.validation import DEFAULT_VARIANT, validate
+    from pbrmodels.validation import validate
 
     bsdf = parse_bsdf(args.bsdf)
-    report = validate(bsdf, variant=args.variant or DEFAULT_VARIANT, quick=args.quick, out=args.out,
+    report = validate(bsdf, variant=args.variant, quick=args.quick, out=args.out,  # None: the BSDF's own
                       plugin=args.plugin)
     print(json.dumps(report.as_dict(data=False), ensure_ascii=False, indent=1) if args.json else report.summary())
     if args.out:

@@ -103,7 +103,39 @@ def _guarded(name: str, claim: str, function, *args, **kwargs) -> CheckResult:
     return result
 
 
-def validate(bsdf_dict: dict, *, variant: str = DEFAULT_VARIANT, quick: bool = False, out=None,
+def measured_variant(bsdf_dict: dict, variant: str | None = None) -> str:
+    """The variant a BSDF is validated in: ``variant``, or when it is None
+    :data:`DEFAULT_VARIANT`, except for Mitsuba's measured files, which
+    decide: a ``measured`` RGL-EPFL file holding spectra (its field table,
+    :func:`pbrmodels.measured.read_rgl_header`) needs ``llvm_ad_spectral``,
+    one holding RGB data an RGB variant, ``measured_polarized`` a polarized
+    spectral one. A ``variant`` that cannot evaluate the file, or a file that
+    is not an RGL tensor file, is a one-line :class:`UserError`.
+    """
+    kind = bsdf_dict.get("type")
+    if kind not in ("measured", "measured_polarized"):
+        return variant or DEFAULT_VARIANT
+    if kind == "measured_polarized":
+        need, what = "spectral_polarized", "'measured_polarized' evaluates"
+    else:
+        from pbrmodels.measured import read_rgl_header
+
+        filename = bsdf_dict.get("filename")
+        if not isinstance(filename, str) or not filename:
+            raise UserError('a "measured" BSDF needs "filename", the path of an RGL-EPFL .bsdf file')
+        need = read_rgl_header(filename).colour
+        what = f"RGL file {filename!r} holds {'RGB data' if need == 'rgb' else 'spectra'}, which Mitsuba evaluates"
+    parts = (variant or DEFAULT_VARIANT).split("_")
+    backend = "_".join(parts[:2] if len(parts) > 1 and parts[1] == "ad" else parts[:1])
+    mode = (variant or DEFAULT_VARIANT)[len(backend) + 1:]
+    target = f"{backend}_{need}"
+    if variant is None or mode == need:
+        return target
+    raise UserError(f"{what} only in {'RGB' if need == 'rgb' else need.replace('_', ' ')} variants, not in {variant!r}: "
+                    f"use --variant {target}")
+
+
+def validate(bsdf_dict: dict, *, variant: str | None = None, quick: bool = False, out=None,
              plugin: str | None = None) -> Report:
     """Run every check on a BSDF and return the report (written to ``out`` when given).
 
@@ -112,11 +144,12 @@ def validate(bsdf_dict: dict, *, variant: str = DEFAULT_VARIANT, quick: bool = F
     bsdf_dict : dict
         A ``mi.load_dict`` dictionary: one of pbrmodels' plugins, a Mitsuba
         built-in, or a plugin registered by ``plugin``.
-    variant : str
+    variant : str, optional
         A JIT Mitsuba variant (``llvm_*`` or ``cuda_*``; default
-        ``llvm_ad_rgb``); the scalar check compares it with its ``scalar_*``
-        counterpart, the gradient check needs an ``_ad_`` variant. It is left
-        active afterwards.
+        ``llvm_ad_rgb``, or for a measured file the variant it needs:
+        :func:`measured_variant`); the scalar check compares it with its
+        ``scalar_*`` counterpart, the gradient check needs an ``_ad_``
+        variant. It is left active afterwards.
     quick : bool
         Reduced settings (4-16x fewer samples, fewer angles, coarser grids): a smoke
         test, with less power to detect small errors.
@@ -156,9 +189,10 @@ def validate(bsdf_dict: dict, *, variant: str = DEFAULT_VARIANT, quick: bool = F
     """
     if not isinstance(bsdf_dict, dict) or "type" not in bsdf_dict:
         raise UserError(f"a BSDF is a load_dict dictionary with a 'type' key, got {bsdf_dict!r}")
-    if variant.startswith("scalar"):
+    if variant is not None and variant.startswith("scalar"):
         raise UserError(f"validate runs in a JIT variant (llvm_* or cuda_*), not {variant!r}; "
                         f"{variants.counterpart(variant)} checks the scalar path against it")
+    variant = measured_variant(bsdf_dict, variant)  # an RGL file's one-line errors, before Mitsuba's
     from pbrmodels.atomic import ensure_writable, transaction
 
     with transaction():  # a run that fails (bad input, an interruption) leaves no folder or file behind
