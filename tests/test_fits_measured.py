@@ -26,6 +26,10 @@ from pbrmodels.errors import UserError
 from helpers import MERL_CONDUCTOR as CU
 from helpers import MERL_PLASTIC as PLASTIC
 
+#: A real RGL-EPFL RGB file (tests/data/rgl/SOURCES.md); the measured_polarized cases only need a file
+#: that exists (pBSDF headers are Mitsuba's to read).
+RGL_RGB = str(Path(__file__).parent / "data" / "rgl" / "paper_white_rgb.bsdf")
+
 
 @pytest.fixture(scope="module")
 def merl_files(tmp_path_factory, merl_tables):
@@ -146,15 +150,18 @@ class TestSpectralReferences:
         assert np.mean(unpolarized[:, 0] > 1e-3) > 0.2
         np.testing.assert_allclose(polarized, unpolarized, rtol=1e-4, atol=1e-9)
 
-    def test_spectral_only_plugins_are_routed(self):
-        assert sampling_variant({"type": "measured"}, "llvm_ad_rgb") == "llvm_ad_spectral"
-        assert sampling_variant({"type": "measured_polarized"}, "llvm_ad_rgb") == "llvm_ad_spectral_polarized"
+    def test_measured_plugins_are_routed(self):
+        """The file decides: an RGB RGL file stays in the RGB variant (a spectral one goes to the
+        spectral variant: tests/test_rgl.py), a polarized measurement goes to the polarized one."""
+        assert sampling_variant({"type": "measured", "filename": RGL_RGB}, "llvm_ad_rgb") == "llvm_ad_rgb"
+        assert sampling_variant({"type": "measured_polarized", "filename": RGL_RGB}, "llvm_ad_rgb") \
+            == "llvm_ad_spectral_polarized"
         assert sampling_variant(CU, "llvm_ad_rgb") == "llvm_ad_rgb"
 
     @pytest.mark.parametrize("reference, variant, works", [
-        ({"type": "measured_polarized", "filename": "x.pbsdf"}, "llvm_ad_spectral", "llvm_ad_spectral_polarized"),
-        ({"type": "measured", "filename": "x.bsdf"}, "llvm_ad_spectral_polarized", "llvm_ad_spectral"),
-        ({"type": "measured", "filename": "x.bsdf"}, "llvm_ad_mono", "llvm_ad_spectral"),
+        ({"type": "measured_polarized", "filename": RGL_RGB}, "llvm_ad_spectral", "llvm_ad_spectral_polarized"),
+        ({"type": "measured", "filename": RGL_RGB}, "llvm_ad_spectral_polarized", "llvm_ad_rgb"),
+        ({"type": "measured", "filename": RGL_RGB}, "llvm_ad_mono", "llvm_ad_rgb"),
         (CU, "llvm_ad_mono", "llvm_ad_rgb"),
     ])
     def test_unsupported_combination_names_the_variant(self, reference, variant, works):
@@ -165,8 +172,8 @@ class TestSpectralReferences:
 
     def test_cli_unsupported_combination(self, tmp_path, capsys):
         out = tmp_path / "fit.json"
-        code = main(["fit", "blinnphong", "--reference", '{"type": "measured_polarized", "filename": "x.pbsdf"}',
-                     "--variant", "llvm_ad_spectral", "--out", str(out)])
+        polarized = json.dumps({"type": "measured_polarized", "filename": RGL_RGB})
+        code = main(["fit", "blinnphong", "--reference", polarized, "--variant", "llvm_ad_spectral", "--out", str(out)])
         err = capsys.readouterr().err.strip()
         assert code == 2 and not out.exists()
         assert len(err.splitlines()) == 1 and "llvm_ad_spectral_polarized" in err
