@@ -67,7 +67,34 @@ def files(tmp_path_factory) -> dict[str, str]:
     (root / "json_line_2.json").write_text('{"type": "diffuse",\n "x": }\n')
     (root / "json_list.json").write_text('["diffuse"]')
     (root / "json_latin1.json").write_bytes('{"type": "caf\u00e9"}'.encode("latin-1"))
+    _rgl_files(root)
     return {p.name: str(p) for p in root.iterdir()}
+
+
+def _rgl_files(root: Path) -> None:
+    """Bad RGL-EPFL measurements, made from a real one (tests/data/rgl/SOURCES.md)."""
+    import contextlib
+    import io
+
+    from mitsuba import tensor_io
+
+    from pbrmodels.measured import read_rgl_header
+
+    real = Path(__file__).parent / "data" / "rgl" / "paper_white_rgb.bsdf"
+    data = real.read_bytes()
+    (root / "rgl_ok_rgb.bsdf").write_bytes(data)
+    (root / "rgl_text.bsdf").write_text("not a tensor file\n")
+    (root / "rgl_truncated.bsdf").write_bytes(data[: len(data) // 2])
+    fields = {name: np.frombuffer(data, f.dtype, int(np.prod(f.shape)), f.offset).reshape(f.shape)
+              for name, f in read_rgl_header(real).fields.items() if name != "rgb"}
+    with contextlib.redirect_stdout(io.StringIO()):  # Mitsuba's writer prints a line
+        tensor_io.write(str(root / "rgl_no_rgb.bsdf"), **fields)
+    (root / "rgl_folder").mkdir()
+    (root / "rgl_folder" / "torn_rgb.bsdf").write_bytes(data[:5000])
+    (root / "sweep_rgl_truncated.json").write_text(json.dumps(
+        {"models": ["lambert"], "references": [{"type": "measured", "filename": str(root / "rgl_truncated.bsdf")}]}))
+    (root / "sweep_rgl_nothing.json").write_text(json.dumps(
+        {"models": ["lambert"], "references": [{"type": "measured", "filename": str(root / "nowhere" / "*.bsdf")}]}))
 
 
 def _table():
@@ -154,8 +181,30 @@ def _table():
                                "--fit-fresnel", "F0"], "torrance_sparrow only"),
         ("fit-proc", ["fit", "phong", "--reference", '{"type": "diffuse"}', "--out", "/proc/f.json"],
          "cannot write"),
+        # ---- fit: RGL-EPFL measurements
+        ("fit-rgl-text", ["fit", "phong", "--reference", '{"type": "measured", "filename": "{rgl_text.bsdf}"}',
+                          "--out", "f.json"], "is not an RGL-EPFL tensor file"),
+        ("fit-rgl-truncated", ["fit", "phong", "--reference",
+                               '{"type": "measured", "filename": "{rgl_truncated.bsdf}"}', "--out", "f.json"],
+         "rgl_truncated.bsdf' is truncated"),
+        ("fit-rgl-missing", ["fit", "phong", "--reference", '{"type": "measured", "filename": "nowhere_rgb.bsdf"}',
+                             "--out", "f.json"], "nowhere_rgb.bsdf': no such file"),
+        ("fit-rgl-no-rgb", ["fit", "phong", "--reference", '{"type": "measured", "filename": "{rgl_no_rgb.bsdf}"}',
+                            "--out", "f.json"], "neither 'rgb' nor 'spectra'"),
+        ("fit-rgl-no-filename", ["fit", "phong", "--reference", '{"type": "measured"}', "--out", "f.json"],
+         'needs "filename"'),
+        ("fit-rgl-variant", ["fit", "phong", "--reference", '{"type": "measured", "filename": "{rgl_ok_rgb.bsdf}"}',
+                             "--variant", "llvm_ad_spectral", "--out", "f.json"], "use --variant llvm_ad_rgb"),
         # ---- validate
         ("validate-json", ["validate", "{nope"], "not valid JSON"),
+        ("validate-rgl-text", ["validate", '{"type": "measured", "filename": "{rgl_text.bsdf}"}'],
+         "is not an RGL-EPFL tensor file"),
+        ("validate-rgl-truncated", ["validate", '{"type": "measured", "filename": "{rgl_truncated.bsdf}"}'],
+         "is truncated"),
+        ("validate-rgl-missing", ["validate", '{"type": "measured", "filename": "nowhere_rgb.bsdf"}'],
+         "no such file"),
+        ("validate-rgl-variant", ["validate", '{"type": "measured", "filename": "{rgl_ok_rgb.bsdf}"}',
+                                  "--variant", "llvm_ad_spectral"], "use --variant llvm_ad_rgb"),
         ("validate-unknown-plugin", ["validate", "nosuch"], 'unknown plugin "nosuch"'),
         ("validate-plugin-error", ["validate", '{"type": "phong", "n": -1}'], "phong: parameter 'n' = -1.0"),
         ("validate-variant", ["validate", "diffuse", "--variant", "cuda_nope"], "cuda_nope"),
@@ -184,6 +233,12 @@ def _table():
         ("sweep-malformed", ["fit-sweep", "--config", "{sweep_malformed.json}", "--out", "s"], "malformed JSON"),
         ("sweep-model", ["fit-sweep", "--config", "{sweep_bad_model.json}", "--out", "s"], "gouraud"),
         ("sweep-delta-reference", ["fit-sweep", "--config", "{sweep_delta.json}", "--out", "s"], "no glossy lobe"),
+        ("sweep-rgl-truncated", ["fit-sweep", "--config", "{sweep_rgl_truncated.json}", "--out", "s"],
+         "is truncated"),
+        ("sweep-rgl-glob-nothing", ["fit-sweep", "--config", "{sweep_rgl_nothing.json}", "--out", "s"],
+         "matches no file"),
+        ("report-rgl-truncated", ["report", "--out", "r", "--no-previews", "--no-fits", "--measured", "{rgl_folder}"],
+         "torn_rgb.bsdf' is truncated"),
         *_json_argument_table(),
     ]
 
