@@ -31,21 +31,24 @@ def verify(reference: dict, fitted: dict, folder, *, resolution=RESOLUTION, spp:
     ``delta_e.png`` into ``folder``; return the statistics and file names.
 
     Both renders use :func:`pbrmodels.scenes.material_preview` at the same
-    resolution, spp and seed.
+    resolution, spp and seed; a measured file that needs a spectral variant
+    (:func:`~pbrmodels.fits.reference.sampling_variant`) is rendered in it,
+    the fit in ``variant``.
     """
     from pbrmodels.compare import delta_E_2000, false_colour
     from pbrmodels.exr import write_exr
-    from pbrmodels.fits.reference import activate
+    from pbrmodels.fits.reference import activate, sampling_variant
     from pbrmodels.imaging import write_png
     from pbrmodels.render import render_scene
     from pbrmodels.scenes import material_preview
 
-    activate(variant)  # the scene dictionary needs the variant's types
     folder = Path(folder)
     images = {}
     for name, bsdf in (("reference", reference), ("fit", fitted)):
+        render_variant = sampling_variant(reference, variant) if name == "reference" else variant
+        activate(render_variant)  # the scene dictionary needs the variant's types
         image, metadata = render_scene(material_preview(bsdf, tuple(resolution)), spp=spp, seed=seed,
-                                       variant=variant)
+                                       variant=render_variant)
         write_exr(folder / f"{name}.exr", image[..., :3], {**metadata, "bsdf": bsdf})
         images[name] = image[..., :3]
     de = delta_E_2000(*(np.clip(images[k], 0.0, 1.0) for k in ("reference", "fit")))

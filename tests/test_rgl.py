@@ -303,13 +303,17 @@ def test_fit_real_file_in_rgb(name, model, tmp_path, monkeypatch):
 
 
 def test_fit_spectral_file_in_the_spectral_variant(grey_files, tmp_path):
+    """A spectral file is sampled in the spectral variant, and --verify renders it there (the fit in RGB)."""
     out = tmp_path / "fit.json"
     assert main(["fit", "lambert", "--reference", json.dumps(measured_ref(grey_files["spectral"])),
-                 "--out", str(out)]) == 0
+                 "--out", str(out), "--verify", str(tmp_path / "verify"), "--verify-resolution", "16", "12",
+                 "--verify-spp", "4"]) == 0
     result = json.loads(out.read_text())
     assert result["sample_set"]["variant"] == "llvm_ad_spectral"
     kd = result["params"]["kd"]
     assert kd[0] == pytest.approx(kd[1], rel=0.02) and kd[2] == pytest.approx(kd[1], rel=0.02)  # grey
+    assert np.isfinite(result["verify"]["delta_e_mean"])
+    assert (tmp_path / "verify" / "reference.exr").is_file()
 
 
 # --------------------------------------------------------------------------
