@@ -268,7 +268,7 @@ class TestTreatment:
 
 @pytest.mark.parametrize("model", ["blinnphong", "torrance_sparrow"])
 @pytest.mark.parametrize("name", sorted(FILES))
-def test_fit_real_file_in_rgb(name, model, tmp_path, monkeypatch):
+def test_fit_real_file_in_rgb(name, model, tmp_path, monkeypatch, capsys):
     """A fit to each shipped file runs in the RGB variant and reports its quality and artefacts."""
     import mitsuba as mi
 
@@ -298,6 +298,8 @@ def test_fit_real_file_in_rgb(name, model, tmp_path, monkeypatch):
     else:  # a saturated glossy vinyl: the lobe's reflected light within 60 % (blue, nearly black, weighs in)
         assert quality["reflected_light_error"] < 0.6
         assert result["reference_artefacts"]["negative_fraction_fitted"][2] > 0.2
+        blue = result["reference_artefacts"]["negative_fraction_fitted"][2]
+        assert f"0.0%/0.0%/{blue:.1%} of R/G/B negative (set to 0)" in capsys.readouterr().out
     shape = result["params"].get("n", result["params"].get("m"))
     assert shape > 0 and np.isfinite(shape)
 

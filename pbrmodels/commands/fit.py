@@ -150,8 +150,20 @@ def run(args) -> int:
           + (f", reflected light {quality['reflected_light_error']:.1%} off the reference on average over "
              f"{quality['region']}" if "reflected_light_error" in (quality := result.get("fit_quality", {})) else "")
           + (f", mean ΔE2000 {result['verify']['delta_e_mean']:.2f}" if "verify" in result else "")
-          + f" → {out}")
+          + _artefacts_note(result.get("reference_artefacts")) + f" → {out}")
     return 0
+
+
+def _artefacts_note(artefacts: dict | None) -> str:
+    """What the fit did to a measured reference's artefacts, for the summary line ("" if nothing)."""
+    if not artefacts:
+        return ""
+    notes = []
+    for key, what in (("negative_fraction_fitted", "negative (set to 0)"),
+                      ("clipped_fraction_fitted", "scaled to albedo 1")):
+        if any(artefacts[key]):
+            notes.append(f"{'/'.join(f'{v:.1%}' for v in artefacts[key])} of R/G/B {what}")
+    return (", reference: " + "; ".join(notes)) if notes else ""
 
 
 def _image_space_options(args) -> dict | None:
