@@ -588,7 +588,7 @@ def _measured_html(report: Report) -> str:
            "one, and the fit's relative RMS error of f cos θo in BRDF space.</p>"]
     for m in report.measured:
         out.append(f"<h3>{e(m['material'])}</h3><p class='meta'><code>{e(m['file'])}</code>, "
-                   f"{m['samples']} bins fitted, {m['spp']} spp.</p><div class='grid'>")
+                   f"{m['samples']} {'bins' if m.get('format', 'MERL') == 'MERL' else 'direction pairs'} fitted, {m['spp']} spp.</p><div class='grid'>")
         width, height = m["resolution"]
         png = _rel(Path(m["measured"]["png"]), report)
         out.append(f"<figure><a href='{e(png)}'><img src='{e(png)}' width='{width}' height='{height}' "
