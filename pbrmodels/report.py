@@ -587,8 +587,9 @@ def _measured_html(report: Report) -> str:
            "the same settings; ΔE2000 (mean and 95th percentile) of each fit's render against the measured "
            "one, and the fit's relative RMS error of f cos θo in BRDF space.</p>"]
     for m in report.measured:
+        unit = "bins" if m.get("format", "MERL") == "MERL" else "direction pairs"
         out.append(f"<h3>{e(m['material'])}</h3><p class='meta'><code>{e(m['file'])}</code>, "
-                   f"{m['samples']} {'bins' if m.get('format', 'MERL') == 'MERL' else 'direction pairs'} fitted, {m['spp']} spp.</p><div class='grid'>")
+                   f"{m['samples']} {unit} fitted, {m['spp']} spp.</p><div class='grid'>")
         width, height = m["resolution"]
         png = _rel(Path(m["measured"]["png"]), report)
         out.append(f"<figure><a href='{e(png)}'><img src='{e(png)}' width='{width}' height='{height}' "
