@@ -177,7 +177,7 @@ class TestVariant:
         assert np.mean(rgb[:, 1]) > 0.1
         close = np.all(np.isclose(spectral, rgb, rtol=0.01, atol=2e-4), axis=1)
         # Observed twice in ~50 runs, cause not found: after a variant switch, Mitsuba's measured in
-        # llvm_ad_spectral returned 112 pairs of θi = 0 (1.8 %) shifted by one pair, 1-6 % off; every
+        # llvm_ad_spectral returned 112 pairs (1.8 %; θi = 0 ones) shifted by one pair, 1-6 % off; every
         # other pair agreed. So: all but 3 % of the pairs within 1 %, and the median exactly.
         assert np.mean(close) > 0.97, np.flatnonzero(~close)[:10]
         assert np.median(np.abs(spectral - rgb) / rgb.clip(1e-6)) < 1e-3
