@@ -131,8 +131,8 @@ def measured_variant(bsdf_dict: dict, variant: str | None = None) -> str:
     target = f"{backend}_{need}"
     if variant is None or mode == need:
         return target
-    raise UserError(f"{what} only in {'RGB' if need == 'rgb' else need.replace('_', ' ')} variants, not in {variant!r}: "
-                    f"use --variant {target}")
+    kind_name = "RGB" if need == "rgb" else need.replace("_", " ")
+    raise UserError(f"{what} only in {kind_name} variants, not in {variant!r}: use --variant {target}")
 
 
 def validate(bsdf_dict: dict, *, variant: str | None = None, quick: bool = False, out=None,
