@@ -109,7 +109,7 @@ def enable_jax_compilation_cache() -> Path:
     except OSError:
         return folder
     jax.config.update("jax_compilation_cache_dir", str(folder))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)  # every solver kernel, however quick
     from pbrmodels.fits import executables
 
     executables.enable()  # and the compiled solvers themselves (no tracing when warm)

@@ -77,7 +77,7 @@ def _environment() -> str:
     root = Path(__file__).resolve().parent
     import pbrmodels.reference as reference
 
-    files = [root / name for name in ("solve.py", "models.py", "losses.py", "executables.py")]
+    files = [root / name for name in ("solve.py", "lm.py", "models.py", "losses.py", "executables.py")]
     files += sorted(Path(reference.__file__).resolve().parent.glob("*.py"))
     for path in files:
         sources.update(path.read_bytes())

@@ -33,7 +33,13 @@ from dataclasses import dataclass
 
 import jax.numpy as jnp
 
-from pbrmodels.reference import MODELS, fresnel_conductor, fresnel_dielectric, fresnel_schlick, lambert
+from pbrmodels.reference import (MODELS, blinn_phong_normalization, fresnel_conductor, fresnel_dielectric,
+                                 fresnel_schlick, gaussian_D, half_vector, lambert, reflect, theta_of,
+                                 vgroove_G)
+
+#: log x stored for x ≤ 0 (a lobe that is zero there): exp(n · it) is 0 for
+#: every n ≥ 0.5, and so is its derivative.
+_LOG_ZERO = -1e30
 
 #: Models ``pbrmodels fit`` accepts (the plugin names).
 MODEL_NAMES = tuple(MODELS)
@@ -128,6 +134,49 @@ class FitModel:
             return diffuse, None
         zero, one = jnp.zeros((), wi.dtype), jnp.ones((), wi.dtype)
         return diffuse, self.brdf(dict(p, kd=zero, ks=one), wi, wo, fresnel_data)
+
+    # -- the lobe on precomputed geometry (what the solver's passes evaluate) -----
+
+    def geometry(self, wi, wo, fresnel_data=None) -> dict:
+        """The direction-only terms of the lobe, computed once per sample set
+        so that a pass over the data evaluates only what depends on θ:
+
+        * Phong: ln(R·V); Blinn-Phong: ln(N·H) (:data:`_LOG_ZERO` where ≤ 0),
+          so that max(0, x)^n = exp(n ln x) is one exponential;
+        * Torrance–Sparrow: θh, G / (4 (N·L)(N·V)), cos(V·H), and the
+          reference's Fresnel term F(V·H) (N, C) when it is fixed.
+
+        Pairs with a direction below the surface (where every model is 0)
+        are the caller's to leave out (:meth:`lobe` does not zero them).
+        """
+        if self.name in ("phong", "blinnphong"):
+            x = jnp.sum(reflect(wo) * wi, axis=-1) if self.name == "phong" else half_vector(wi, wo)[..., 2]
+            return {"log_x": jnp.where(x > 0, jnp.log(jnp.where(x > 0, x, 1.0)), _LOG_ZERO)}
+        if self.name == "lambert":
+            return {}
+        h = half_vector(wi, wo)
+        vh = jnp.sum(wi * h, axis=-1)
+        front = (wi[..., 2] > 0) & (wo[..., 2] > 0)
+        denom = jnp.where(front, 4.0 * wo[..., 2] * wi[..., 2], 1.0)
+        out = {"theta_h": theta_of(h), "shadowing": vgroove_G(wi, wo, h) / denom, "cos_vh": vh}
+        if self.fresnel in ("conductor", "dielectric"):
+            out["F"] = self.fresnel_fn({}, fresnel_data)(vh)
+        return out
+
+    def lobe(self, p, geometry):
+        """The lobe (ks = 1) at nonlinear parameters ``p`` from :meth:`geometry`:
+        (N, 1) where it is the same in every channel, else (N, C). Equal to
+        :meth:`bases`' lobe wherever both directions are above the surface."""
+        if self.name == "phong":
+            n = p["n"]
+            return ((n + 2.0) / (2.0 * jnp.pi) * jnp.exp(n * geometry["log_x"]))[..., None]
+        if self.name == "blinnphong":
+            n = p["n"]
+            return (blinn_phong_normalization(n) * jnp.exp(n * geometry["log_x"]))[..., None]
+        shape = (gaussian_D(geometry["theta_h"], p["m"]) * geometry["shadowing"])[..., None]
+        if "F" in geometry:
+            return shape * geometry["F"]
+        return shape * self.fresnel_fn(p, {})(geometry["cos_vh"])
 
     def bsdf_dict(self, params: dict) -> dict:
         """The ``load_dict`` dictionary of a fit: ``{"type": name, **params}``

@@ -44,8 +44,9 @@ from dataclasses import dataclass, field
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.flatten_util import ravel_pytree
 
-from pbrmodels.fits import executables
+from pbrmodels.fits import executables, lm
 from pbrmodels.fits.directions import DirectionSet
 from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import FitModel
@@ -66,11 +67,10 @@ GRID_SIZE = 48
 GRID_RANGE = {"n": (0.5, 3.0e4), "m": (0.004, 1.2)}
 #: LM runs per reference (phase 3).
 N_STARTS = 2
+#: Trial steps per LM run at most.
 MAX_STEPS = 100
-RTOL, ATOL = 1e-6, 1e-12
-#: Norm of every Jacobian column at the start, after scaling (see
-#: :func:`unknown_scales`); ≫ 1 makes the first steps Gauss–Newton steps.
-JACOBIAN_SCALE = 100.0
+#: Pairs per chunk of a pass over the data (at most).
+PASS_CHUNK = 16_384
 #: Gauss–Newton steps of the kd, ks projection under the log loss.
 LOG_ITERATIONS = 3
 #: Ngan et al. (2005) leave out directions beyond 80° from the fit.
@@ -97,6 +97,7 @@ class Solution:
     relative_error_fitted: dict
     starts: list = field(default_factory=list)
     reflected_light_error: float = float("nan")
+    passes: int = 0
 
 
 def relative_errors(f, rho, cos_o, weight):
@@ -250,31 +251,171 @@ def make_residuals(model: FitModel, loss: str, conserve_energy: bool = False):
     return full_params, residuals
 
 
-def lm_solver():
-    """The Levenberg–Marquardt solver every fit uses."""
-    import optimistix as optx  # here, not at import: a warm fit runs a stored executable without it
+# --------------------------------------------------------------------------
+# The projected normal equations of the ngan loss
+# --------------------------------------------------------------------------
 
-    return optx.LevenbergMarquardt(rtol=RTOL, atol=ATOL, norm=optx.rms_norm)
+def chunked(tree, size: int = PASS_CHUNK):
+    """Every array of ``tree`` (leading axis N) as (chunks, ≤ ``size``, ...),
+    zero-padded: a pass over the data runs chunk by chunk (``lax.scan``), so
+    that its intermediate arrays stay small. Padding rows carry zero weight."""
+    count = jax.tree.leaves(tree)[0].shape[0]
+    chunks = -(-count // size)
+    rows = -(-count // chunks)
+    rows = -(-rows // 8) * 8
+
+    def split(a):
+        a = jnp.concatenate([a, jnp.zeros((chunks * rows - count, *a.shape[1:]), a.dtype)])
+        return a.reshape(chunks, rows, *a.shape[1:])
+
+    return jax.tree.map(split, tree)
 
 
-def unknown_scales(residuals, y0, args):
-    """Scales d of the unknowns, z = d·y, that give every Jacobian column
-    ∂r/∂z the norm :data:`JACOBIAN_SCALE` at the start.
+def projected_data(model: FitModel, problem, shared):
+    """What a pass of the projected ``ngan`` problem reads, chunked: per pair
+    the weight W = w cos²θo / Σw (0 where a direction is below the
+    surface), the reference ρ and the lobe's geometry; and Σ W ρ² per
+    channel over every pair (the part of the loss no kd, ks changes)."""
+    w = fit_weight(problem, shared)
+    W = w / jnp.sum(w) * jnp.square(shared["cos_o"])
+    wi, wo = shared["wi"], shared["wo"]
+    front = (wi[:, 2] > 0) & (wo[:, 2] > 0)
+    y = problem["rho"]
+    data = {"W": jnp.where(front, W, 0.0), "rho": y, "geometry": model.geometry(wi, wo, problem["fresnel"])}
+    return chunked(data), jnp.sum(W[:, None] * y * y, axis=0)
 
-    optimistix's LM damps with λ·I (λ = 1 / trust-region size, 1 at the
-    start), which is not scale invariant: with ‖∂r/∂y‖ ≈ 1, as the
-    normalized losses have, every step would be a third of a Gauss–Newton
-    step and convergence linear. MINPACK scales the unknowns by the
-    Jacobian's column norms for the same reason; so do we.
+
+def projected_sums(model: FitModel, unravel, x, data, derivatives: bool):
+    """One pass over the data at flat unknowns ``x``: with the per-pair
+    features u = (1/π, b, ∂b/∂x₁ … ∂b/∂x_k) (b the lobe; the derivatives
+    when ``derivatives``), the weighted Gram matrix G = Σ W u uᵀ (Cb, m, m)
+    and the moments P = Σ W u ρ (3, m), chunk by chunk."""
+
+    def lobe(z, geometry):
+        return model.lobe(model.constrain(unravel(z)), geometry)
+
+    def sums(chunk):
+        geometry = chunk["geometry"]
+        if derivatives:
+            basis = jnp.eye(x.shape[0], dtype=x.dtype)
+            b, db = jax.vmap(lambda e: jax.jvp(lambda z: lobe(z, geometry), (x,), (e,)),
+                             out_axes=(None, -1))(basis)
+            u = jnp.concatenate([jnp.full_like(b, 1.0 / jnp.pi)[..., None], b[..., None], db], axis=-1)
+        else:
+            b = lobe(x, geometry)
+            u = jnp.stack([jnp.full_like(b, 1.0 / jnp.pi), b], axis=-1)
+        Wu = chunk["W"][:, None, None] * u
+        return jnp.einsum("nci,ncj->cij", Wu, u), jnp.sum(Wu * chunk["rho"][:, :, None], axis=0)
+
+    def add(total, chunk):
+        G, P = sums(chunk)
+        return (total[0] + G, total[1] + P), None
+
+    first = jax.tree.map(lambda a: a[0], data)
+    start = sums(first)
+    if jax.tree.leaves(data)[0].shape[0] == 1:
+        return start
+    rest = jax.tree.map(lambda a: a[1:], data)
+    return jax.lax.scan(add, start, rest)[0]
+
+
+def _coefficients(A11, A12, A22, B1, B2, fixed_ks: bool, total):
+    """kd, ks per channel from the weighted sums (as :func:`project`)."""
+    if fixed_ks:
+        kd = jnp.clip((B1 - A12) / A11, 0.0, 1.0)
+        if total is not None:
+            kd = jnp.zeros_like(kd)  # kd + 1 ≤ 1
+        return kd, jnp.ones_like(kd)
+    return nnls2(A11, A12, jnp.maximum(A22, 1e-300), B1, B2, 1.0, total)
+
+
+def projected_equations(G, P, Y, *, fixed_ks: bool = False, conserve_energy: bool = False):
+    """The normal equations of the projected ``ngan`` residuals from the
+    sums of :func:`projected_sums`, and the projection's kd, ks.
+
+    Per channel, with z = (kd, ks), A = [[A11, A12], [A12, A22]] and
+    B = (B1, B2) the sums of u's first two features, the cost is
+    Y − 2 zᵀB + zᵀAz. The residual r = √W (kd/π + ks b − ρ) has the
+    derivative ∂ᵢr = √W (pᵢ/π + qᵢ b + ks ∂ᵢb), where (pᵢ, qᵢ) = ∂z/∂xᵢ is
+    the derivative of the bounded 2 × 2 solution (forward mode on the
+    small problem, with tangents ∂A12 = Σ W ∂b/π, ∂A22 = 2 Σ W b ∂b,
+    ∂B2 = Σ W ρ ∂b); Jᵀr and JᵀJ are then sums of products of these
+    numbers with the Gram entries: exactly what the chain rule through the
+    projection gives, without touching the data again.
     """
-    jac = jax.jacfwd(lambda y: residuals(y, args))(y0)
-    norms = jax.tree.map(lambda j: jnp.sqrt(jnp.sum(jnp.square(j), axis=0)), jac)
-    return jax.tree.map(lambda n: jnp.maximum(n, 1e-12) / JACOBIAN_SCALE, norms)
+    total = 1.0 if conserve_energy else None
+    G = jnp.broadcast_to(G, (P.shape[0], *G.shape[1:]))
+    A11, A12, A22 = G[:, 0, 0], G[:, 0, 1], G[:, 1, 1]
+    B1, B2 = P[:, 0], P[:, 1]
+
+    def coefficients(a12, a22, b2):
+        return _coefficients(A11, a12, a22, B1, b2, fixed_ks, total)
+
+    kd, ks = coefficients(A12, A22, B2)
+    cost = jnp.sum(Y - 2.0 * (kd * B1 + ks * B2) + kd * kd * A11 + 2.0 * kd * ks * A12 + ks * ks * A22)
+    if G.shape[-1] == 2:
+        return cost, None, None, kd, ks
+    D1, D2, D3 = G[:, 0, 2:], G[:, 1, 2:], P[:, 2:]          # (3, k)
+    D4 = G[:, 2:, 2:]                                         # (3, k, k)
+    _, (p, q) = jax.vmap(lambda t1, t2, t3: jax.jvp(coefficients, (A12, A22, B2), (t1, t2, t3)),
+                         in_axes=1, out_axes=1)(D1, 2.0 * D2, D3)  # (3, k) each
+    if fixed_ks:
+        q = jnp.zeros_like(q)
+    e1 = kd * A11 + ks * A12 - B1                             # ∂cost/∂kd / 2
+    e2 = kd * A12 + ks * A22 - B2                             # ∂cost/∂ks / 2
+    kc, sc = kd[:, None], ks[:, None]
+    gradient = jnp.sum(p * e1[:, None] + q * e2[:, None] + sc * (kc * D1 + sc * D2 - D3), axis=0)
+    outer = lambda a, b: a[:, :, None] * b[:, None, :]        # noqa: E731
+    hessian = (outer(p, p) * A11[:, None, None] + (outer(p, q) + outer(q, p)) * A12[:, None, None]
+               + outer(q, q) * A22[:, None, None]
+               + sc[:, :, None] * (outer(p, D1) + outer(D1, p) + outer(q, D2) + outer(D2, q))
+               + (sc * sc)[:, :, None] * D4)
+    return cost, gradient, jnp.sum(hessian, axis=0), kd, ks
 
 
-def scaled(residuals, scale):
-    """The residuals as a function of the scaled unknowns z = d·y."""
-    return lambda z, args: residuals(jax.tree.map(jnp.divide, z, scale), args)
+def projected_problem(model: FitModel, problem, shared, conserve_energy: bool = False):
+    """``(linearize, cost, x0_of)`` of a reference's projected ``ngan``
+    problem over flat unknowns x: ``linearize(x)`` the
+    :class:`~pbrmodels.fits.lm.NormalEquations` (one pass), ``cost(x)`` the
+    loss alone (one cheaper pass), ``x0_of(shape value)`` the start."""
+    data, Y = projected_data(model, problem, shared)
+    _, unravel = ravel_pytree(model.initial(1.0, problem["rho"].dtype))
+    options = {"fixed_ks": model.fixed_ks, "conserve_energy": conserve_energy}
+
+    def linearize(x):
+        cost, gradient, hessian, _, _ = projected_equations(*projected_sums(model, unravel, x, data, True), Y,
+                                                            **options)
+        return lm.NormalEquations(cost, gradient, hessian)
+
+    def cost(x):
+        return projected_equations(*projected_sums(model, unravel, x, data, False), Y, **options)[0]
+
+    def x0_of(value):
+        return ravel_pytree(model.initial(value, problem["rho"].dtype))[0]
+
+    return linearize, cost, x0_of, unravel
+
+
+def residual_problem(model: FitModel, loss: str, problem, shared, conserve_energy: bool = False):
+    """The same as :func:`projected_problem` from the residual vector of
+    :func:`make_residuals` (any loss), by forward-mode derivatives."""
+    _, residuals = make_residuals(model, loss, conserve_energy)
+    _, unravel = ravel_pytree(model.initial(1.0, problem["rho"].dtype))
+    args = (problem, shared)
+
+    def flat(x, a):
+        return residuals(unravel(x), a)
+
+    def linearize(x):
+        return lm.residual_normal_equations(flat, x, args)
+
+    def cost(x):
+        return jnp.sum(jnp.square(flat(x, args)))
+
+    def x0_of(value):
+        return ravel_pytree(model.initial(value, problem["rho"].dtype))[0]
+
+    return linearize, cost, x0_of, unravel
 
 
 def _every(problem, shared, stride: int):
@@ -297,47 +438,47 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
     full_params, residuals = make_residuals(model, loss, conserve_energy)
     grid = _shape_grid(model)
 
-    def polish(y0, args):
-        import optimistix as optx  # traced only when the solver is compiled
+    def problem_of(problem, shared):
+        if loss == "ngan":
+            return projected_problem(model, problem, shared, conserve_energy)
+        return residual_problem(model, loss, problem, shared, conserve_energy)
 
-        solver = lm_solver()
-        scale = unknown_scales(residuals, y0, args)
-        sol = optx.least_squares(scaled(residuals, scale), solver, jax.tree.map(jnp.multiply, y0, scale),
-                                 args=args, max_steps=max_steps, throw=False)
-        y = jax.tree.map(jnp.divide, sol.value, scale)
-        r = residuals(y, args)
-        return y, jnp.sum(r * r), sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
+    def polish(linearize, x0):
+        result = lm.levenberg_marquardt(linearize, x0, max_steps=max_steps)
+        return result.x, result.cost, result.converged, result.steps, result.passes
 
     def one(problem, shared):
         args = (problem, shared)
-        search = args if stride == 1 else _every(problem, shared, stride)
         dtype = problem["rho"].dtype
         if model.shape is None:
             # Lambert: nothing nonlinear, the projection is the fit.
             r = residuals({}, args)
             best_p = full_params({}, problem, shared)
-            loss_value, ok, steps = jnp.sum(r * r), jnp.asarray(True), jnp.asarray(0)
+            loss_value, ok, steps, passes = jnp.sum(r * r), jnp.asarray(True), jnp.asarray(0), jnp.asarray(1)
             starts = jnp.ones(1, dtype)
             start_losses, start_ok = loss_value[None], ok[None]
         else:
+            search = args if stride == 1 else _every(problem, shared, stride)
+            linearize, cost, x0_of, unravel = problem_of(*search)
             # -- 1. grid over the shape parameter ------------------------------
             values = jnp.asarray(grid, dtype=dtype)
-            curve = jax.lax.map(lambda s: jnp.sum(jnp.square(residuals(model.initial(s, dtype), search))),
-                                values, batch_size=8)
+            curve = jax.lax.map(lambda s: cost(x0_of(s)), values, batch_size=8)
             curve = jnp.where(jnp.isfinite(curve), curve, jnp.inf)
             # -- 2. starting points --------------------------------------------
             starts = values[_lowest_minima(curve, N_STARTS)]
             # -- 3. LM polish from each ----------------------------------------
-            ys, start_losses, start_ok, all_steps = jax.vmap(
-                lambda s: polish(model.initial(s, dtype), search))(starts)
+            xs, start_losses, start_ok, all_steps, all_passes = jax.vmap(
+                lambda s: polish(linearize, x0_of(s)))(starts)
             start_losses = jnp.where(jnp.isfinite(start_losses), start_losses, jnp.inf)
             best = jnp.argmin(start_losses)
-            y_best = jax.tree.map(lambda a: a[best], ys)
+            x_best = xs[best]
             loss_value, ok, steps = start_losses[best], start_ok[best], all_steps[best]
+            passes = jnp.sum(all_passes) + GRID_SIZE  # passes over the (search) set
             if stride > 1:
                 # -- 4. LM on every pair from the best of phase 3 -------------------
-                y_best, loss_value, ok, steps = polish(y_best, args)
-            best_p = full_params(y_best, problem, shared)
+                linearize, *_ = problem_of(problem, shared)
+                x_best, loss_value, ok, steps, passes = polish(linearize, x_best)
+            best_p = full_params(unravel(x_best), problem, shared)
         f = model.brdf(best_p, shared["wi"], shared["wo"], problem["fresnel"])
         sampled = problem.get("mask", jnp.ones_like(shared["weight"]))
         rms, worst = relative_errors(jnp.where(sampled[:, None] > 0, f, 0.0), problem["rho"], shared["cos_o"],
@@ -347,7 +488,8 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
         rms_fit, worst_fit = relative_errors(jnp.where(inside[:, None], f, 0.0),
                                              jnp.where(inside[:, None], problem["rho"], 0.0),
                                              shared["cos_o"], weights)
-        return {"params": best_p, "loss": loss_value, "ok": ok, "steps": steps, "rms": rms, "max": worst,
+        return {"params": best_p, "loss": loss_value, "ok": ok, "steps": steps, "passes": passes,
+                "rms": rms, "max": worst,
                 "f": jnp.where(sampled[:, None] > 0, f, 0.0),
                 "rms_fitted": rms_fit, "max_fitted": worst_fit,
                 "starts": starts, "start_losses": start_losses, "start_ok": start_ok}
@@ -473,6 +615,7 @@ def _solution(out: dict, b: int) -> Solution:
         loss=float(out["loss"][b]),
         converged=bool(out["ok"][b]) and bool(np.isfinite(out["loss"][b])),
         steps=int(out["steps"][b]),
+        passes=int(out["passes"][b]),
         relative_error={"rms": [float(v) for v in out["rms"][b]], "max": [float(v) for v in out["max"][b]]},
         relative_error_fitted={"rms": [float(v) for v in out["rms_fitted"][b]],
                                "max": [float(v) for v in out["max_fitted"][b]]},
