@@ -488,9 +488,11 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
         rms_fit, worst_fit = relative_errors(jnp.where(inside[:, None], f, 0.0),
                                              jnp.where(inside[:, None], problem["rho"], 0.0),
                                              shared["cos_o"], weights)
+        light = fit_weight(problem, shared) * shared["cos_o"]  # the fitted, sampled pairs' w cos θo
+        reflected = _reflected_light_error(jnp.where(light[:, None] > 0, f, 0.0),
+                                           jnp.where(light[:, None] > 0, problem["rho"], 0.0), light, shared["band"])
         return {"params": best_p, "loss": loss_value, "ok": ok, "steps": steps, "passes": passes,
-                "rms": rms, "max": worst,
-                "f": jnp.where(sampled[:, None] > 0, f, 0.0),
+                "rms": rms, "max": worst, "reflected_light_error": reflected,
                 "rms_fitted": rms_fit, "max_fitted": worst_fit,
                 "starts": starts, "start_losses": start_losses, "start_ok": start_ok}
 
@@ -499,10 +501,12 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
 
 def shared_data(directions: DirectionSet, max_theta_deg: float = MAX_THETA_DEG) -> dict:
     """The direction set as solver data; ``fit_weight`` is its quadrature
-    weight with directions beyond ``max_theta_deg`` (θi or θo) left out."""
+    weight with directions beyond ``max_theta_deg`` (θi or θo) left out,
+    ``band`` the pairs' bands of :func:`incident_bands`."""
     inside = shared_inside(directions, max_theta_deg)
     return {"wi": directions.wi, "wo": directions.wo, "cos_o": directions.cos_theta_o,
-            "weight": directions.weight, "fit_weight": np.where(inside, directions.weight, 0.0)}
+            "weight": directions.weight, "fit_weight": np.where(inside, directions.weight, 0.0),
+            "band": incident_bands(directions)}
 
 
 def _padded(array: np.ndarray, count: int, zero: bool) -> np.ndarray:
@@ -519,6 +523,32 @@ def shared_inside(directions: DirectionSet, max_theta_deg: float) -> np.ndarray:
     return (directions.wi[:, 2] >= limit) & (directions.wo[:, 2] >= limit) & (directions.weight > 0)
 
 
+#: Incident-direction bands of :func:`reflected_light_error` at most (1° each up to 90°).
+MAX_BANDS = 90
+
+
+def incident_bands(directions: DirectionSet) -> np.ndarray:
+    """The band of every pair's incident direction θi in
+    :func:`reflected_light_error`: the set's own θi values, or 1° bands
+    where there are more than :data:`MAX_BANDS` of them (the measured set,
+    where every pair has its own)."""
+    values, band = np.unique(directions.theta_i, return_inverse=True)
+    if len(values) > MAX_BANDS:
+        band = np.minimum((np.degrees(directions.theta_i)).astype(int), MAX_BANDS - 1)
+    return band.astype(np.int32)
+
+
+def _reflected_light_error(f, rho, light_weight, band):
+    """:func:`reflected_light_error` from the fitted and reference f (N, 3),
+    the weights w cos θo (0 where a pair is left out) and the bands."""
+    a_ref = jax.ops.segment_sum(light_weight[:, None] * rho, band, MAX_BANDS)
+    a_fit = jax.ops.segment_sum(light_weight[:, None] * f, band, MAX_BANDS)
+    ok = a_ref > 1e-12
+    errors = jnp.where(ok, jnp.abs(a_fit - a_ref) / jnp.where(ok, a_ref, 1.0), 0.0)
+    count = jnp.sum(ok)
+    return jnp.where(count > 0, jnp.sum(errors) / jnp.maximum(count, 1), jnp.nan)
+
+
 def reflected_light_error(f: np.ndarray, rho: np.ndarray, directions: DirectionSet, max_theta_deg: float) -> float:
     """How much more or less light the fitted model reflects than the
     reference: for each incident direction θi of the set, the relative
@@ -528,25 +558,22 @@ def reflected_light_error(f: np.ndarray, rho: np.ndarray, directions: DirectionS
 
     ``f`` and ``rho`` are the fitted and the reference BRDF at every pair of
     ``directions``, (N, 3); pairs where ``rho`` is NaN (not measured) are
-    left out. :func:`solve` computes it for every fit
-    (:attr:`Solution.reflected_light_error`).
+    left out. :func:`solve` computes it for every fit, inside its compiled
+    solver (:attr:`Solution.reflected_light_error`).
     """
     inside = shared_inside(directions, max_theta_deg) & np.all(np.isfinite(rho), axis=1)
-    f = np.asarray(f)[inside]
-    w = (directions.weight * directions.cos_theta_o)[inside][:, None]
-    theta = directions.theta_i[inside]
-    # Incident directions: the set's own θi, or 1° bands where every pair has
-    # its own (the measured set), summed with bincount (not a loop per θi).
-    values, band = np.unique(theta, return_inverse=True)
-    if len(values) > 90:
-        band = np.minimum((np.degrees(theta)).astype(int), 89)
-    count = int(band.max()) + 1
-    f = np.broadcast_to(f, (len(theta), 3))
-    a_ref = np.stack([np.bincount(band, w[:, 0] * rho[inside][:, c], count) for c in range(3)], axis=1)
-    a_fit = np.stack([np.bincount(band, w[:, 0] * f[:, c], count) for c in range(3)], axis=1)
-    ok = a_ref > 1e-12
-    errors = np.abs(a_fit[ok] - a_ref[ok]) / a_ref[ok]
-    return round(float(np.mean(errors)), 4) if errors.size else float("nan")
+    light_weight = np.where(inside, directions.weight * directions.cos_theta_o, 0.0)
+    with jax.enable_x64(True):
+        f = np.broadcast_to(np.asarray(f, dtype=np.float64), rho.shape)
+        value = _reflected_light_error(jnp.asarray(np.where(inside[:, None], f, 0.0)),
+                                       jnp.asarray(np.where(inside[:, None], rho, 0.0)),
+                                       jnp.asarray(light_weight), jnp.asarray(incident_bands(directions)))
+    return _rounded(value)
+
+
+def _rounded(value) -> float:
+    value = float(value)
+    return round(value, 4) if np.isfinite(value) else float("nan")
 
 
 def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: DirectionSet, *,
@@ -569,7 +596,6 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
     if not 0.0 < max_theta_deg <= 90.0:
         raise ValueError(f"max_theta_deg must be in (0, 90], got {max_theta_deg}")
     count = len(rhos)
-    originals = rhos
     pairs = -(-len(directions) // PAIR_BUCKET) * PAIR_BUCKET
     # Samples that are NaN (not measured) get zero weight through a mask.
     masks = [np.all(np.isfinite(np.asarray(r)), axis=1) for r in rhos]
@@ -581,7 +607,8 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
     with jax.enable_x64(True):
         stride = max(1, pairs // SEARCH_PAIRS)
         solver = batch_solver(model, loss, bool(conserve_energy), MAX_STEPS, stride)
-        shared = {k: jnp.asarray(_padded(v, pairs, zero=k.endswith("weight")), dtype=jnp.float64)
+        shared = {k: jnp.asarray(_padded(v, pairs, zero=k.endswith("weight")),
+                                 dtype=jnp.int32 if k == "band" else jnp.float64)
                   for k, v in shared_data(directions, max_theta_deg).items()}
         for lo in range(0, count, chunk):
             block = list(range(lo, min(count, lo + chunk)))
@@ -594,14 +621,7 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
             batch["mask"] = jnp.asarray(np.stack([masks[b] for b in block]), dtype=jnp.float64)
             run = executables.compiled(solver, (model.name, model.fresnel, loss, bool(conserve_energy), MAX_STEPS,
                                                 stride), batch, shared)
-            out = jax.tree.map(np.asarray, run(batch, shared))
-            # The fitted f at every pair is reduced to one figure per fit here, chunk by
-            # chunk: kept for all fits of a large set it would cost as much memory as the samples.
-            f = out.pop("f")
-            errors = [reflected_light_error(f[j, :len(directions)], np.asarray(originals[b]), directions,
-                                            max_theta_deg) for j, b in enumerate(block[:count - lo])]
-            out["reflected_light_error"] = np.array(errors + errors[-1:] * (len(block) - len(errors)))
-            outputs.append(out)
+            outputs.append(jax.tree.map(np.asarray, run(batch, shared)))
             if progress is not None:
                 progress(min(count, lo + chunk) - lo)
     out = jax.tree.map(lambda *xs: np.concatenate(xs)[:count], *outputs)
@@ -610,7 +630,7 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
 
 def _solution(out: dict, b: int) -> Solution:
     return Solution(
-        reflected_light_error=float(out["reflected_light_error"][b]),
+        reflected_light_error=_rounded(out["reflected_light_error"][b]),
         params={k: np.asarray(v[b]) for k, v in out["params"].items()},
         loss=float(out["loss"][b]),
         converged=bool(out["ok"][b]) and bool(np.isfinite(out["loss"][b])),
