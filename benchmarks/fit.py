@@ -1,44 +1,42 @@
-"""Benchmark of the fitting pipeline: JAX/optimistix against SciPy.
+"""Benchmark of the fitting pipeline: its Levenberg–Marquardt
+(:mod:`pbrmodels.fits.lm`) against SciPy's MINPACK, side by side.
 
-The same residuals (Blinn-Phong against sampled Mitsuba references, Ngan
-loss, kd and ks eliminated by bounded least squares per channel), the same
-data and the same starting point are fitted
+The same residuals (kd and ks eliminated by bounded least squares per
+channel, Ngan loss), the same data and the same starting point are fitted
 
-* with the pipeline's residual function and ``optimistix.LevenbergMarquardt``
-  (jit, float64; a batch with ``jax.vmap``), and
-* with ``scipy.optimize.least_squares(method="lm")`` (MINPACK) on the same
-  residuals written in NumPy (its Jacobian by finite differences, as SciPy
-  has no derivatives).
+* with the pipeline's LM on the normal equations of the projected problem,
+  which it gets from a few weighted sums over the data (one pass per trial
+  step, :func:`pbrmodels.fits.solve.projected_problem`);
+* with the same LM on the pipeline's residual vector, its normal
+  equations by forward-mode derivatives (``residual_problem``: what any
+  model that only supplies residuals gets);
+* with ``scipy.optimize.least_squares(method="lm")`` (MINPACK) on the
+  pipeline's residual function, jitted, and on the residuals transcribed in
+  NumPy (as a SciPy user writes them); its Jacobian by finite differences.
 
-It prints the time per fit after compilation for one reference and for a
-batch of 64 references, the ratios, the whole pipeline's time per fit
-(grid search + two LM runs) and the time to sample a reference at 10⁶
-direction pairs with ``bsdf.eval``. JAX (one reference) and SciPy are
-timed the same way: on the same references, alternately, ``--repeats``
-runs each, medians; the batches' times are medians of ``--repeats`` runs.
+Every figure is a median of ``--repeats`` runs, the candidates alternated
+(``timing.alternate``) so that the shared machine's load falls on all. For
+each LM the benchmark prints the passes over the data per fit and the time
+of one pass (linearization, and cost only) beside the totals.
 
-``--measured`` runs the measurement-scale case instead (:func:`measured_case`):
-one MERL-size table, every model, JAX/optimistix against SciPy on the same
-residual function, data and start, and the whole pipeline's time per fit.
+Modes:
 
-It also prints two floors: the batched cost of one evaluation of these
-residuals, and of one residual plus one Jacobian column (``jax.linearize``),
-times the median LM step count. Every Levenberg–Marquardt step evaluates the
-residuals at least once, so SciPy's time over the first floor bounds the
-ratio any LM over this residual function, in float64, on the machine it runs
-on, could reach (the second floor is what a step with a Jacobian costs at
-the least). Run: ``python benchmarks/fit.py``.
-
-``--sweep-parts`` times the parts of the default sweep
-(``data/sweeps/default.json``) instead (:func:`sweep_parts`): tracing,
-lowering and compiling each solver it needs, and each model's fits after
-compilation.
+* default: Blinn-Phong on the default sample set, 64 Mitsuba references:
+  one reference, a batch of 64 (vmap), SciPy on the NumPy residuals;
+  ``docs/benchmarks/fit.md``.
+* ``--measured``: one MERL-size table (0.91 M bins × 3 channels), every
+  model; the whole pipeline per fit after compilation, LM alone against
+  SciPy; ``docs/benchmarks/fit-measured.md``.
+* ``--sweep-parts``: the default sweep (``data/sweeps/default.json``, 512
+  fits): tracing, lowering and compiling each solver, each model's fits
+  after compilation, a batch per fit against a single fit, and the whole
+  ``pbrmodels fit-sweep`` from empty caches and warm;
+  ``docs/benchmarks/fit-sweep.md``.
 
 ``--save-data FILE.npz`` stores the direction set and the 64 sampled
 references; ``--data FILE.npz`` fits those instead of sampling, with no
-Mitsuba needed (the JAX side then runs on whatever device JAX picks, a GPU
-included, and the sampling line is skipped). Where the package is not
-installed, the script imports it from the checkout it lies in.
+Mitsuba needed. Where the package is not installed, the script imports it
+from the checkout it lies in.
 """
 
 from __future__ import annotations
@@ -173,6 +171,64 @@ def sample_all(repeats: int):
 
 
 # --------------------------------------------------------------------------
+# The candidates: LM on the projected sums, LM on the residual vector, SciPy
+# --------------------------------------------------------------------------
+
+def device_shared(shared_np: dict) -> dict:
+    import jax.numpy as jnp
+
+    return {k: jnp.asarray(v, dtype=jnp.int32 if k == "band" else jnp.float64) for k, v in shared_np.items()}
+
+
+def lm_runs(model):
+    """Jitted functions of (problem, shared, x0), the data passed as arguments:
+    ``projected`` / ``residual`` LM runs, one ``linearize`` / ``cost`` pass of
+    the projected problem, and the pipeline's residual vector."""
+    import jax
+
+    from pbrmodels.fits import lm
+    from pbrmodels.fits.solve import make_residuals, projected_problem, residual_problem
+
+    _, residuals = make_residuals(model, "ngan")
+    with jax.enable_x64(True):
+        _, unravel = jax.flatten_util.ravel_pytree(model.initial(1.0))
+
+    def projected(problem, shared, x0):
+        return lm.levenberg_marquardt(projected_problem(model, problem, shared)[0], x0)
+
+    def by_residuals(problem, shared, x0):
+        return lm.levenberg_marquardt(residual_problem(model, "ngan", problem, shared)[0], x0)
+
+    return {"projected": jax.jit(projected), "residual": jax.jit(by_residuals),
+            "linearize": jax.jit(lambda p, s, x: projected_problem(model, p, s)[0](x)),
+            "cost": jax.jit(lambda p, s, x: projected_problem(model, p, s)[1](x)),
+            "residuals": jax.jit(lambda p, s, x: residuals(unravel(x), (p, s)))}
+
+
+def x64(function):
+    """``function`` called in float64 (the fits' precision)."""
+    import jax
+
+    def run(*args, **kwargs):
+        with jax.enable_x64(True):
+            return jax.block_until_ready(function(*args, **kwargs))
+
+    return run
+
+
+def scipy_fit(residual, x0):
+    """MINPACK LM on a residual callable from flat ``x0`` (finite-difference Jacobian)."""
+    from scipy.optimize import least_squares
+
+    return least_squares(residual, np.asarray(x0, dtype=np.float64), method="lm", xtol=1e-7, ftol=1e-10)
+
+
+def pass_seconds(run, *args, repeats: int = 5) -> float:
+    run(*args)
+    return best_of(lambda: run(*args), repeats)[0]
+
+
+# --------------------------------------------------------------------------
 # The measurement-scale case: one MERL-size table, every model
 # --------------------------------------------------------------------------
 
@@ -183,27 +239,20 @@ MEASURED_STARTS = {"phong": 20.0, "blinnphong": 50.0, "torrance_sparrow": 0.15}
 def measured_case(repeats: int) -> None:
     """Every model fitted to one MERL-size table (90 × 90 × 180 bins × 3
     channels, tabulated from Beckmann α = 0.2 Cu; the bins with θi, θo < 80°
-    enter the fit): JAX/optimistix against SciPy on the same residual
-    function, data and start.
-
-    SciPy's ``least_squares(method="lm")`` (MINPACK) calls the pipeline's
-    own residual function, jitted, as a NumPy callable, with its default
-    finite-difference Jacobian; JAX runs the pipeline's LM polish (the same
-    residuals, unknowns scaled, optimistix LM), jitted. The two are timed
-    alternately, ``repeats`` times each, medians printed; the whole
-    pipeline (grid on every k-th pair, two starts, LM on every pair) is
-    timed after compilation too.
-    """
+    enter the fit). Per model: the whole pipeline per fit after compilation
+    (grid and two starts on every k-th bin, LM on every bin, errors), and
+    LM alone from the same start on every bin: on the projected sums, on
+    the residual vector, and SciPy on the same jitted residual function
+    (Blinn-Phong also on the NumPy transcription), alternated."""
     import jax
     import jax.numpy as jnp
-    import optimistix as optx
-    from scipy.optimize import least_squares
 
     import pbrmodels
+    import timing
     from pbrmodels import measured
     from pbrmodels.fits.directions import measured_directions
     from pbrmodels.fits.models import FitModel
-    from pbrmodels.fits.solve import MAX_STEPS, lm_solver, make_residuals, scaled, shared_data, solve, unknown_scales
+    from pbrmodels.fits.solve import shared_data, solve
 
     pbrmodels.set_variant("llvm_ad_rgb")
     table = measured.tabulate_bsdf({"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2,
@@ -211,90 +260,82 @@ def measured_case(repeats: int) -> None:
     d = measured_directions(80.0)
     rho = table.f.reshape(-1, 3)[d.bins]
     print(f"measured case: a MERL-size table, {measured.MERL_BINS} bins × 3 channels; "
-          f"{len(d)} bins with θi, θo < 80° enter the fit ({3 * len(d)} residuals)")
+          f"{len(d)} bins with θi, θo < 80° enter the fit ({3 * len(d)} residuals); {timing.load()}")
+    shared_np = shared_data(d)
+    rows, notes = [], []
     for name, fresnel in (("lambert", None), ("phong", None), ("blinnphong", None), ("torrance_sparrow", "F0")):
         model = FitModel(name, fresnel)
-        # -- the whole pipeline, after compilation
-        solve(model, rho[None], [{}], d)
-        t0 = time.perf_counter()
-        (solution,) = solve(model, rho[None], [{}], d)
-        t_pipeline = time.perf_counter() - t0
-        shape = {k: round(float(v), 4) for k, v in solution.params.items() if k in ("n", "m")}
+        pipeline = lambda: solve(model, rho[None], [{}], d)[0]  # noqa: E731
         if model.shape is None:
-            print(f"  {name:17s}: pipeline {t_pipeline:6.2f} s per fit after compilation "
+            times = timing.alternate({"pipeline": pipeline}, repeats)
+            print(f"  {name:17s}: pipeline {timing.median(times['pipeline']):6.2f} s per fit after compilation "
                   "(linear: no LM, kd by projection)")
+            rows.append([name, f"{timing.median(times['pipeline']):.2f} s", "no LM", "", "", "", "", "", ""])
             continue
-        _, residuals = make_residuals(model, "ngan")
+        runs = {k: x64(f) for k, f in lm_runs(model).items()}
         with jax.enable_x64(True):
-            shared = {k: jnp.asarray(v, dtype=jnp.float64) for k, v in shared_data(d).items()}
-            args = ({"rho": jnp.asarray(rho), "fresnel": {}, "mask": jnp.ones(len(d))}, shared)
-            y0 = model.initial(MEASURED_STARTS[name])
-            flat0, unravel = jax.flatten_util.ravel_pytree(y0)
-
-            def polish(y0):
-                scale = unknown_scales(residuals, y0, args)
-                sol = optx.least_squares(scaled(residuals, scale), lm_solver(),
-                                         jax.tree.map(jnp.multiply, y0, scale), args=args,
-                                         max_steps=MAX_STEPS, throw=False)
-                return jax.tree.map(jnp.divide, sol.value, scale), sol.stats["num_steps"]
-
-            jax_polish = jax.jit(polish)
-            residual_np = jax.jit(lambda flat: residuals(unravel(flat), args))
-            t0 = time.perf_counter()
-            y_jax, steps = jax.block_until_ready(jax_polish(y0))
-            t_compile = time.perf_counter() - t0
-            residual_np(flat0).block_until_ready()
-
-            def scipy_fit():
-                return least_squares(lambda x: np.asarray(residual_np(jnp.asarray(x))), np.asarray(flat0),
-                                     method="lm", xtol=1e-7, ftol=1e-10)
-
-            t_jax, t_scipy = [], []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                jax.block_until_ready(jax_polish(y0))
-                t_jax.append(time.perf_counter() - t0)
-                t0 = time.perf_counter()
-                sol = scipy_fit()
-                t_scipy.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            residual_np(flat0).block_until_ready()
-            t_residual = time.perf_counter() - t0
-        numpy_note = ""
+            shared = device_shared(shared_np)
+            problem = {"rho": jnp.asarray(rho), "fresnel": {}, "mask": jnp.ones(len(d))}
+            x0 = jax.flatten_util.ravel_pytree(model.initial(MEASURED_STARTS[name]))[0]
+        residual = lambda x: np.asarray(runs["residuals"](problem, shared, jnp.asarray(x)))  # noqa: E731
+        candidates = {"pipeline": pipeline,
+                      "lm": lambda: runs["projected"](problem, shared, x0),
+                      "lm_residual": lambda: runs["residual"](problem, shared, x0),
+                      "scipy": lambda: scipy_fit(residual, x0)}
         if name == "blinnphong":
-            # SciPy as a SciPy user would run it: the residuals transcribed in NumPy
-            fun = NumpyResiduals(shared_data(d), rho)
-            t_numpy = []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                sol_np = least_squares(fun, np.array([np.log(MEASURED_STARTS[name])]), method="lm",
-                                       xtol=1e-7, ftol=1e-10)
-                t_numpy.append(time.perf_counter() - t0)
-            numpy_note = (f"; SciPy on the NumPy transcription {statistics.median(t_numpy):.2f} s "
-                          f"(ratio {statistics.median(t_numpy) / statistics.median(t_jax):.2f} ×, "
-                          f"n {float(np.exp(sol_np.x[0])):.5g})")
-        shape_key = model.shape
-        jax_value = float(np.exp(np.asarray(y_jax[f"log_{shape_key}"])))
-        scipy_value = float(np.exp(unravel(jnp.asarray(sol.x))[f"log_{shape_key}"]))
-        j, sp = statistics.median(t_jax), statistics.median(t_scipy)
-        print(f"  {name:17s}: pipeline {t_pipeline:6.2f} s per fit after compilation ({shape}); "
-              f"LM from {shape_key} = {MEASURED_STARTS[name]:g}: JAX/optimistix {j:6.2f} s "
-              f"({int(steps)} steps; compile {t_compile:.0f} s), SciPy {sp:6.2f} s ({sol.nfev} residual "
-              f"evaluations of {1e3 * t_residual:.0f} ms), ratio SciPy / JAX {sp / j:5.2f} ×; "
-              f"{shape_key} {jax_value:.5g} vs {scipy_value:.5g} (medians of {repeats}, alternated){numpy_note}")
+            numpy_residuals = NumpyResiduals(shared_np, rho)
+            candidates["scipy_numpy"] = lambda: scipy_fit(numpy_residuals, x0)
+        times = timing.alternate(candidates, repeats)
+        out = timing.alternate.results
+        t = {k: timing.median(v) for k, v in times.items()}
+        t_lin = pass_seconds(runs["linearize"], problem, shared, x0)
+        t_cost = pass_seconds(runs["cost"], problem, shared, x0)
+        t_res = pass_seconds(runs["residuals"], problem, shared, x0)
+        shape = model.shape
+        lm_value = float(np.exp(np.asarray(out["lm"].x)[0]))
+        scipy_value = float(np.exp(out["scipy"].x[0]))
+        passes = int(out["lm"].passes)
+        fit = out["pipeline"]
+        numpy_cell = ""
+        if "scipy_numpy" in t:
+            numpy_cell = f"{t['scipy_numpy']:.2f} s: {t['scipy_numpy'] / t['lm']:.1f} ×"
+        print(f"  {name:17s}: pipeline {t['pipeline']:.2f} s per fit ({shape} {fit.params[shape]:.5g}, "
+              f"{fit.passes} passes on every bin); LM from {shape} = {MEASURED_STARTS[name]:g}: "
+              f"{t['lm']:.3f} s, {passes} passes of {1e3 * t_lin:.1f} ms (cost only {1e3 * t_cost:.1f} ms); "
+              f"LM on the residual vector {t['lm_residual']:.3f} s ({int(out['lm_residual'].passes)} passes); "
+              f"SciPy {t['scipy']:.3f} s ({out['scipy'].nfev} evaluations of {1e3 * t_res:.0f} ms); "
+              f"SciPy / LM {t['scipy'] / t['lm']:.1f} ×, SciPy / LM on residuals "
+              f"{t['scipy'] / t['lm_residual']:.1f} ×; {shape} {lm_value:.6g} vs SciPy {scipy_value:.6g}"
+              + (f"; SciPy on the NumPy transcription {numpy_cell}" if numpy_cell else ""), flush=True)
+        rows.append([name, f"{t['pipeline']:.2f} s ({fit.passes} passes)",
+                     f"{t['lm']:.3f} s", f"{passes} × {1e3 * t_lin:.1f} ms (cost only {1e3 * t_cost:.1f} ms)",
+                     f"{t['lm_residual']:.3f} s ({int(out['lm_residual'].passes)} passes)",
+                     f"{t['scipy']:.3f} s ({out['scipy'].nfev} evaluations of {1e3 * t_res:.0f} ms)",
+                     f"{t['scipy'] / t['lm']:.1f} ×", f"{t['scipy'] / t['lm_residual']:.1f} ×", numpy_cell])
+    path = timing.write_table(
+        "fit-measured",
+        ["model", "pipeline per fit", "LM (projected sums)", "passes × time per pass", "LM on the residual vector",
+         "SciPy least_squares (same jitted residuals)", "SciPy / LM", "SciPy / LM on residuals",
+         "SciPy on the NumPy transcription: time, SciPy / LM"],
+        rows, command=f"python benchmarks/fit.py --measured --repeats {repeats}",
+        note=f"One MERL-size table (Beckmann α = 0.2 Cu), {len(d)} bins × 3 channels; medians of {repeats} "
+             "alternated runs after compilation. The pipeline's passes are those on every bin (phase 4), "
+             "after the grid and two starts on every k-th bin. Torrance–Sparrow fits Schlick's F0 (4 unknowns).")
+    print(f"  table: {path}")
 
 
 # --------------------------------------------------------------------------
-# The parts of the default sweep: compile and fit, per solver
+# The default sweep: compile and fit, per solver; the whole sweep cold and warm
 # --------------------------------------------------------------------------
 
-def sweep_parts() -> None:
+def sweep_parts(whole: bool = True) -> None:
     """For every solver the default sweep compiles (one per model and
     Torrance–Sparrow Fresnel kind): the seconds spent tracing, lowering and
-    compiling it (XLA) for the sweep's batch shapes, then the seconds per
-    fit of its references after compilation, with the median LM steps.
-    The references are sampled first (and cached): their time is not in
-    the figures."""
+    compiling it (XLA) for the sweep's batch shapes, its fits after
+    compilation (passes per fit), a batch's time per fit against a single
+    fit's; then, with ``whole``, ``pbrmodels fit-sweep`` of the default sweep
+    in a fresh cache folder (samples, compiled solvers: everything empty),
+    again with only the samples cached, and warm."""
     import json
     import warnings
 
@@ -302,6 +343,7 @@ def sweep_parts() -> None:
     import jax.numpy as jnp
 
     import pbrmodels
+    import timing
     from pbrmodels.datafiles import data_path
     from pbrmodels.fits.directions import sample_set
     from pbrmodels.fits.fitting import _fit_model, fresnel_data
@@ -322,12 +364,14 @@ def sweep_parts() -> None:
             fit_model, _ = _fit_model(model, fresnel.kind if fresnel else "none", None)
             groups.setdefault(fit_model, []).append((i, fresnel_data(fit_model, fresnel)))
     print(f"default sweep: {len(references)} references × {len(config['models'])} models, {len(d)} pairs "
-          f"(padded to {pairs}), batches of {CHUNK}; {len(groups)} solvers")
+          f"(padded to {pairs}), batches of {CHUNK}; {len(groups)} solvers; {timing.load()}")
     totals = {"trace": 0.0, "lower": 0.0, "compile": 0.0, "fit": 0.0}
+    rows = []
     for fit_model, members in groups.items():
         with jax.enable_x64(True):
             solver = batch_solver(fit_model, "ngan", False, MAX_STEPS, 1)
-            shared = {k: jnp.asarray(_padded(v, pairs, zero=k.endswith("weight")), dtype=jnp.float64)
+            shared = {k: jnp.asarray(_padded(v, pairs, zero=k.endswith("weight")),
+                                     dtype=jnp.int32 if k == "band" else jnp.float64)
                       for k, v in shared_data(d).items()}
             batch = {"rho": jnp.zeros((CHUNK, pairs, 3)), "mask": jnp.ones((CHUNK, pairs)),
                      "fresnel": jax.tree.map(lambda *xs: jnp.asarray(np.stack(xs[:1] * CHUNK)),
@@ -343,61 +387,86 @@ def sweep_parts() -> None:
             warnings.simplefilter("ignore")
             args = (np.stack([rhos[i] for i, _ in members]), [data for _, data in members], d)
             solve(fit_model, *args)  # compiled (and run) once, as the sweep does
-            t4 = time.perf_counter()
-            solutions = solve(fit_model, *args)
-            t5 = time.perf_counter()
-        parts = {"trace": t1 - t0, "lower": t2 - t1, "compile": t3 - t2, "fit": t5 - t4}
+            single = args[0][:8], args[1][:8], d
+            solve(fit_model, *single, chunk=1)
+            times = timing.alternate({"batch": lambda: solve(fit_model, *args),
+                                      "single": lambda: solve(fit_model, *single, chunk=1)}, 1)
+            solutions = timing.alternate.results["batch"]
+        t_fit, t_single = timing.median(times["batch"]), timing.median(times["single"]) / len(single[0])
+        parts = {"trace": t1 - t0, "lower": t2 - t1, "compile": t3 - t2, "fit": t_fit}
         totals = {k: totals[k] + parts[k] for k in totals}
         steps = statistics.median(s.steps for s in solutions)
+        passes = statistics.median(s.passes for s in solutions)
         label = fit_model.name + (f" ({fit_model.fresnel})" if fit_model.fresnel else "")
+        per_fit = 1e3 * t_fit / len(members)
         print(f"  {label:31s}: trace {parts['trace']:4.1f} s, lower {parts['lower']:3.1f} s, XLA compile "
-              f"{parts['compile']:4.1f} s; {len(members)} fits {parts['fit']:5.1f} s "
-              f"({1e3 * parts['fit'] / len(members):.0f} ms per fit, median {steps:g} LM steps)")
+              f"{parts['compile']:4.1f} s; {len(members)} fits {t_fit:5.2f} s ({per_fit:.1f} ms per fit in "
+              f"batches of {CHUNK}, {1e3 * t_single:.1f} ms single; median {steps:g} LM steps, {passes:g} passes)",
+              flush=True)
+        rows.append([label, f"{parts['trace']:.1f} + {parts['lower']:.1f} + {parts['compile']:.1f} s",
+                     f"{len(members)}", f"{t_fit:.2f} s", f"{per_fit:.1f} ms", f"{1e3 * t_single:.1f} ms",
+                     f"{steps:g}", f"{passes:g}", f"{1e3 * t_fit / len(members) / passes:.2f} ms"])
+    compile_total = totals["trace"] + totals["lower"] + totals["compile"]
     print(f"  all solvers: trace {totals['trace']:.1f} s + lower {totals['lower']:.1f} s + XLA compile "
-          f"{totals['compile']:.1f} s = {totals['trace'] + totals['lower'] + totals['compile']:.1f} s to compile; "
-          f"fits {totals['fit']:.1f} s after compilation")
+          f"{totals['compile']:.1f} s = {compile_total:.1f} s to compile; fits {totals['fit']:.1f} s after "
+          "compilation", flush=True)
+    note = (f"Trace + lower + XLA compile of each solver for the sweep's batch shape; fits after compilation, "
+            f"in batches of {CHUNK} and one at a time (8 fits). All solvers: {compile_total:.1f} s to compile, "
+            f"fits {totals['fit']:.1f} s.")
+    if whole:
+        runs = whole_sweep()
+        note += (" The whole `pbrmodels fit-sweep --config default` (512 fits, tables and plots): "
+                 + ", ".join(f"{k} {v:.1f} s" for k, v in runs.items()) + ".")
+    path = timing.write_table(
+        "fit-sweep", ["solver", "trace + lower + compile", "fits", "fits after compilation", "per fit (batch)",
+                      "per fit (single)", "median LM steps", "median passes", "time per pass"],
+        rows, command="python benchmarks/fit.py --sweep-parts", note=note)
+    print(f"  table: {path}")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scipy-fits", type=int, default=8, help="references fitted with SciPy (8)")
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--measured", action="store_true",
-                        help="run the measurement-scale case only: one MERL-size table, every model")
-    parser.add_argument("--sweep-parts", action="store_true",
-                        help="time the default sweep's parts only: each solver's tracing, lowering and "
-                             "compiling, and its fits after compilation")
-    stored = parser.add_mutually_exclusive_group()
-    stored.add_argument("--save-data", metavar="FILE.npz", help="store the directions and sampled references")
-    stored.add_argument("--data", metavar="FILE.npz", help="fit stored samples (no Mitsuba, no sampling line)")
-    args = parser.parse_args()
+def whole_sweep() -> dict:
+    """Seconds of ``pbrmodels fit-sweep --config default`` from empty caches,
+    with only the reference samples cached, and warm (fresh cache folder)."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
 
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="pbrmodels-sweep-") as tmp:
+        tmp = Path(tmp)
+        cli = Path(sys.executable).with_name("pbrmodels")
+        command = [str(cli), "fit-sweep", "--config", "default", "--out", str(tmp / "out"), "--no-progress"]
+
+        def run(label, cache):
+            start = time.perf_counter()
+            subprocess.run(command, check=True, capture_output=True, env=dict(os.environ, PBRMODELS_CACHE=str(cache)))
+            out[label] = time.perf_counter() - start
+            print(f"  pbrmodels fit-sweep --config default, {label}: {out[label]:.1f} s", flush=True)
+
+        run("from empty caches", tmp / "cold")
+        shutil.copytree(tmp / "cold" / "references", tmp / "samples" / "references")
+        run("samples cached, no compiled solvers", tmp / "samples")
+        run("warm", tmp / "cold")
+    return out
+
+
+# --------------------------------------------------------------------------
+# The default set: Blinn-Phong, 64 Mitsuba references
+# --------------------------------------------------------------------------
+
+def default_case(args) -> None:
     import jax
     import jax.numpy as jnp
-    import optimistix as optx
-    from scipy.optimize import least_squares
 
-    import_from_checkout()
-    if args.sweep_parts:
-        print(f"pbrmodels fit benchmark, the default sweep's parts — {jax.devices()[0].platform}, "
-              f"{__import__('os').cpu_count()} CPU cores")
-        sweep_parts()
-        return
-    if args.measured:
-        import jax.flatten_util  # noqa: F401
-
-        print(f"pbrmodels fit benchmark, measured case — {jax.devices()[0].platform}, "
-              f"{__import__('os').cpu_count()} CPU cores")
-        measured_case(args.repeats)
-        return
-
+    import timing
     from pbrmodels.fits.directions import DirectionSet
     from pbrmodels.fits.models import FitModel
-    from pbrmodels.fits.solve import (CHUNK, MAX_STEPS, lm_solver, make_residuals, scaled, shared_data, solve,
-                                      unknown_scales)
+    from pbrmodels.fits.solve import shared_data, solve
 
-    print(f"pbrmodels fit benchmark — {jax.devices()[0].platform} ({jax.device_count()} device), "
-          f"{__import__('os').cpu_count()} CPU cores")
+    print(f"pbrmodels fit benchmark — {jax.devices()[0].platform} ({jax.device_count()} device), {timing.load()}")
     if args.data:
         with np.load(args.data) as stored:
             d = DirectionSet(**{k: stored[k] for k in ("wi", "wo", "weight", "theta_i", "part")})
@@ -410,113 +479,82 @@ def main() -> None:
                                 theta_i=d.theta_i, part=d.part)
     if len(rhos) != BATCH:
         raise SystemExit(f"expected {BATCH} references, got {len(rhos)}")
-
     shared_np = shared_data(d)
     model = FitModel("blinnphong")
-    _, residuals = make_residuals(model, "ngan")
-    solver = lm_solver()
-
+    runs = lm_runs(model)
     with jax.enable_x64(True):
-        shared = {k: jnp.asarray(x, dtype=jnp.float64) for k, x in shared_np.items()}
-
-        def problem(rho):
-            """The residuals' data for one reference (Blinn-Phong needs no Fresnel data)."""
-            return ({"rho": rho, "fresnel": {}}, shared)
-
-        def one(y0, rho):
-            # exactly the pipeline's polish: unknowns scaled by the Jacobian, then LM
-            args = problem(rho)
-            scale = unknown_scales(residuals, y0, args)
-            sol = optx.least_squares(scaled(residuals, scale), solver, jax.tree.map(jnp.multiply, y0, scale),
-                                     args=args, max_steps=MAX_STEPS, throw=False)
-            return sol.value["log_n"] / scale["log_n"], sol.stats["num_steps"]
-
-        single = jax.jit(one)
-        batched = jax.jit(jax.vmap(one))
-        # vmap in groups of 8, the groups one after another (lax.map)
-        grouped = jax.jit(lambda y, r: jax.lax.map(lambda a: jax.vmap(one)(*a), (
-            jax.tree.map(lambda v: v.reshape(8, -1), y), r.reshape(8, -1, *r.shape[1:]))))
-        y0 = {"log_n": jnp.log(jnp.asarray(START_N))}
-        y0s = {"log_n": jnp.full(BATCH, np.log(START_N))}
-        rho_j = jnp.asarray(rhos)
-        # compile (timed once), then time
-        t0 = time.perf_counter()
-        jax.block_until_ready(single(y0, rho_j[0]))
-        t_compile_single = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        n_batch, steps_batch = (np.asarray(x) for x in jax.block_until_ready(batched(y0s, rho_j)))
-        t_compile_batch = time.perf_counter() - t0
-        jax.block_until_ready(grouped(y0s, rho_j))
-        _, t_batch = best_of(lambda: jax.block_until_ready(batched(y0s, rho_j)), args.repeats)
-        _, t_grouped = best_of(lambda: jax.block_until_ready(grouped(y0s, rho_j)), args.repeats)
-
-        # the floor: one residual + one Jacobian column per step, batched
-        def residual_and_column(log_n, rho):
-            value, column = jax.linearize(
-                lambda x: residuals({"log_n": x}, problem(rho)), log_n)
-            return value, column(jnp.ones_like(log_n))
-
-        floor_eval = jax.jit(jax.vmap(residual_and_column))
-        floor_residual = jax.jit(jax.vmap(lambda y, rho: residuals(y, problem(rho))))
-        jax.block_until_ready(floor_eval(y0s["log_n"], rho_j))
-        jax.block_until_ready(floor_residual(y0s, rho_j))
-        t_eval, _ = best_of(lambda: jax.block_until_ready(floor_eval(y0s["log_n"], rho_j)), 2 * args.repeats)
-        t_res, _ = best_of(lambda: jax.block_until_ready(floor_residual(y0s, rho_j)), 2 * args.repeats)
-
-    # -- SciPy on the same residuals, alternated with JAX on the same references -------
-    # Both sides are timed the same way: each of the first --scipy-fits
-    # references is fitted by JAX (one reference, jitted) and by SciPy one
-    # after the other, --repeats times; each side's figure is the median of
-    # its runs. Alternating keeps a change of the shared machine's load from
-    # favouring one side.
-    jax_times, scipy_times, scipy_n = [], [], []
-    for b in range(args.scipy_fits):
-        fun = NumpyResiduals(shared_np, rhos[b])
-        with jax.enable_x64(True):  # the JAX side runs in float64, as compiled above
-            r_jax = np.asarray(residuals(y0, problem(rho_j[b])))
-            np.testing.assert_allclose(fun(np.array([np.log(START_N)])), r_jax, rtol=1e-9, atol=1e-12)
-            jax.block_until_ready(single(y0, rho_j[b]))
-            for _ in range(args.repeats):
-                start = time.perf_counter()
-                jax.block_until_ready(single(y0, rho_j[b]))
-                jax_times.append(time.perf_counter() - start)
-                start = time.perf_counter()
-                sol = least_squares(fun, np.array([np.log(START_N)]), method="lm", xtol=1e-7, ftol=1e-10)
-                scipy_times.append(time.perf_counter() - start)
-        scipy_n.append(float(np.exp(sol.x[0])))
-    t_scipy = statistics.median(scipy_times)
-    t_single = statistics.median(jax_times)
-    fun = NumpyResiduals(shared_np, rhos[0])
-    t_numpy_eval, _ = best_of(lambda: fun(np.array([np.log(START_N)])), 20)
-    agree = np.max(np.abs(np.array(scipy_n) / np.exp(np.asarray(n_batch[:args.scipy_fits])) - 1))
-
-    # -- the whole pipeline (grid search + 2 LM runs per reference) -------------------
-    solve(model, rhos[:CHUNK], [{}] * CHUNK, d)  # compile
-    t_pipe, _ = best_of(lambda: solve(model, rhos, [{}] * BATCH, d), 1)
-
+        shared = device_shared(shared_np)
+        problems = {"rho": jnp.asarray(rhos), "fresnel": {}, "mask": jnp.ones((BATCH, len(d)))}
+        one = lambda b: jax.tree.map(lambda a: a[b], problems)  # noqa: E731
+        x0 = jnp.log(jnp.asarray([START_N]))
+        batched = jax.jit(jax.vmap(runs["projected"], in_axes=(0, None, None)))
+    single, batched = x64(runs["projected"]), x64(batched)
+    scipy_count = args.scipy_fits
+    numpy_residuals = [NumpyResiduals(shared_np, rhos[b]) for b in range(scipy_count)]
+    candidates = {"single": lambda: [single(one(b), shared, x0) for b in range(scipy_count)],
+                  "batch": lambda: batched(problems, shared, x0),
+                  "scipy": lambda: [scipy_fit(f, np.log([START_N])) for f in numpy_residuals],
+                  "pipeline": lambda: solve(model, rhos, [{}] * BATCH, d)}
+    times = timing.alternate(candidates, args.repeats)
+    out = timing.alternate.results
+    t_single = timing.median(times["single"]) / scipy_count
+    t_scipy = timing.median(times["scipy"]) / scipy_count
+    t_batch = timing.median(times["batch"]) / BATCH
+    t_pipe = timing.median(times["pipeline"]) / BATCH
+    passes = [int(r.passes) for r in out["single"]]
+    n_lm = np.exp(np.array([float(r.x[0]) for r in out["single"]]))
+    n_scipy = np.exp(np.array([r.x[0] for r in out["scipy"]]))
+    t_pass = pass_seconds(x64(runs["linearize"]), one(0), shared, x0)
+    t_numpy = best_of(lambda: numpy_residuals[0](np.log([START_N])), 20)[0]
+    agree = float(np.max(np.abs(n_scipy / n_lm - 1)))
     print(f"blinnphong, Ngan loss, {len(d)} direction pairs × 3 channels, start n = {START_N:g}")
-    print(f"  compile: single {t_compile_single:.1f} s, batch of {BATCH} {t_compile_batch:.1f} s")
-    print(f"  JAX/optimistix, one reference       : {1e3 * t_single:8.1f} ms per fit "
-          f"(median of {len(jax_times)}: {args.scipy_fits} references × {args.repeats}, alternated with SciPy)")
-    print(f"  JAX/optimistix, batch of {BATCH} (vmap)  : {1e3 * t_batch / BATCH:8.1f} ms per fit "
-          f"({1e3 * t_batch:.0f} ms per batch; LM steps median {int(np.median(steps_batch))}, "
-          f"max {int(np.max(steps_batch))}: a vmapped loop runs to the slowest)")
-    print(f"  JAX/optimistix, 64 as 8 × vmap of 8  : {1e3 * t_grouped / BATCH:8.1f} ms per fit")
-    print(f"  SciPy least_squares (lm), NumPy     : {1e3 * t_scipy:8.1f} ms per fit "
-          f"(median of {len(scipy_times)}, the same references and runs; n agrees to {agree:.1e})")
-    print(f"  ratio SciPy / JAX, one reference    : {t_scipy / t_single:8.1f} ×")
-    print(f"  ratio SciPy / JAX, batch of {BATCH}      : {t_scipy / (t_batch / BATCH):8.1f} ×  (target ≥ 10 ×)")
-    print(f"  ratio SciPy / JAX, 8 × vmap of 8     : {t_scipy / (t_grouped / BATCH):8.1f} ×")
-    steps_median = float(np.median(steps_batch))
-    floor_res, floor_jac = (t / BATCH * steps_median for t in (t_res, t_eval))
-    print(f"  floors, per fit in the batch × {steps_median:g} median LM steps "
-          f"(one NumPy residual evaluation: {1e3 * t_numpy_eval:.3f} ms):")
-    print(f"    one residual evaluation per step  : {1e3 * t_res / BATCH:.3f} ms/step → {1e3 * floor_res:5.1f} ms "
-          f"per fit; SciPy / floor {t_scipy / floor_res:5.1f} ×")
-    print(f"    residual + Jacobian column        : {1e3 * t_eval / BATCH:.3f} ms/step → {1e3 * floor_jac:5.1f} ms "
-          f"per fit; SciPy / floor {t_scipy / floor_jac:5.1f} ×")
-    print(f"  full pipeline (48-point grid + 2 LM runs), batch of {BATCH}: "
-          f"{1e3 * t_pipe / BATCH:.1f} ms per fit")
+    print(f"  LM, one reference         : {1e3 * t_single:7.2f} ms per fit ({np.median(passes):g} passes of "
+          f"{1e3 * t_pass:.3f} ms; medians of {args.repeats} alternated runs over {scipy_count} references)")
+    print(f"  LM, batch of {BATCH} (vmap)   : {1e3 * t_batch:7.2f} ms per fit")
+    print(f"  SciPy least_squares, NumPy: {1e3 * t_scipy:7.2f} ms per fit (one NumPy residual evaluation "
+          f"{1e3 * t_numpy:.2f} ms; n agrees to {agree:.1e})")
+    print(f"  ratio SciPy / LM: one reference {t_scipy / t_single:.1f} ×, batch {t_scipy / t_batch:.1f} ×")
+    print(f"  whole pipeline (grid + 2 LM runs + errors), {BATCH} references: {1e3 * t_pipe:.1f} ms per fit")
+    path = timing.write_table(
+        "fit", ["candidate", "per fit", "SciPy / candidate"],
+        [["LM, one reference", f"{1e3 * t_single:.2f} ms ({np.median(passes):g} passes of {1e3 * t_pass:.3f} ms)",
+          f"{t_scipy / t_single:.1f} ×"],
+         [f"LM, batch of {BATCH} (vmap)", f"{1e3 * t_batch:.2f} ms", f"{t_scipy / t_batch:.1f} ×"],
+         ["SciPy least_squares (lm), NumPy residuals", f"{1e3 * t_scipy:.2f} ms", "1.0 ×"],
+         ["whole pipeline (grid, 2 starts, errors)", f"{1e3 * t_pipe:.1f} ms", ""]],
+        command=f"python benchmarks/fit.py --repeats {args.repeats}",
+        note=f"Blinn-Phong, Ngan loss, {len(d)} direction pairs × 3 channels, {BATCH} Mitsuba references, start "
+             f"n = {START_N:g}; medians of {args.repeats} alternated runs.")
+    print(f"  table: {path}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scipy-fits", type=int, default=8, help="references fitted one at a time (8)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--measured", action="store_true",
+                        help="run the measurement-scale case only: one MERL-size table, every model")
+    parser.add_argument("--sweep-parts", action="store_true",
+                        help="time the default sweep's parts only: each solver's compile, its fits, and the "
+                             "whole sweep from empty caches and warm")
+    parser.add_argument("--no-whole-sweep", action="store_true", help="with --sweep-parts: skip the whole sweep")
+    stored = parser.add_mutually_exclusive_group()
+    stored.add_argument("--save-data", metavar="FILE.npz", help="store the directions and sampled references")
+    stored.add_argument("--data", metavar="FILE.npz", help="fit stored samples (no Mitsuba, no sampling line)")
+    args = parser.parse_args()
+
+    import jax
+    import jax.flatten_util  # noqa: F401
+
+    import_from_checkout()
+    if args.sweep_parts:
+        print(f"pbrmodels fit benchmark, the default sweep's parts — {jax.devices()[0].platform}")
+        sweep_parts(whole=not args.no_whole_sweep)
+    elif args.measured:
+        print(f"pbrmodels fit benchmark, measured case — {jax.devices()[0].platform}")
+        measured_case(args.repeats)
+    else:
+        default_case(args)
 
 
 if __name__ == "__main__":

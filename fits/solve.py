@@ -70,7 +70,7 @@ N_STARTS = 2
 #: Trial steps per LM run at most.
 MAX_STEPS = 100
 #: Pairs per chunk of a pass over the data (at most).
-PASS_CHUNK = 16_384
+PASS_CHUNK = 8192
 #: Gauss–Newton steps of the kd, ks projection under the log loss.
 LOG_ITERATIONS = 3
 #: Ngan et al. (2005) leave out directions beyond 80° from the fit.
@@ -329,6 +329,35 @@ def _coefficients(A11, A12, A22, B1, B2, fixed_ks: bool, total):
     return nnls2(A11, A12, jnp.maximum(A22, 1e-300), B1, B2, 1.0, total)
 
 
+def _coefficient_derivatives(kd, ks, A11, A12, A22, D1, D2, D3, fixed_ks: bool, total):
+    """(p, q) = ∂(kd, ks)/∂xᵢ (3, k) of the bounded 2 × 2 solution, on its
+    active set: A z = B on the free coefficients, with ∂A12 = D1,
+    ∂A22 = 2 D2, ∂B2 = D3, so ∂z solves A_F ∂z_F = (∂B − ∂A z)_F; a
+    coefficient at a bound does not move, and on the edge kd + ks = total
+    the two move together. (The derivative autodiff gives through
+    :func:`nnls2`, in closed form: far fewer operations to compile.)"""
+    kc, sc = kd[:, None], ks[:, None]
+    a11, a12, a22 = A11[:, None], A12[:, None], A22[:, None]
+    r1 = -D1 * sc                       # (∂B − ∂A z) for kd
+    r2 = D3 - D1 * kc - 2.0 * D2 * sc   # ... and for ks
+    free_kd = (kc > 0) & (kc < 1)
+    if fixed_ks:
+        return jnp.where(free_kd, r1 / a11, 0.0), jnp.zeros_like(r1)
+    free_ks = (sc > 0) & (sc < 1)
+    det = a11 * a22 - a12 * a12
+    both = free_kd & free_ks & (det > 0)
+    safe = jnp.where(both, det, 1.0)
+    p = jnp.where(both, (a22 * r1 - a12 * r2) / safe, jnp.where(free_kd & ~free_ks, r1 / a11, 0.0))
+    q = jnp.where(both, (a11 * r2 - a12 * r1) / safe,
+                  jnp.where(free_ks & ~free_kd, r2 / jnp.maximum(a22, 1e-300), 0.0))
+    if total is not None:
+        curvature = a11 - 2.0 * a12 + a22
+        edge = free_kd & free_ks & (kc + sc >= total * (1.0 - 1e-12)) & (curvature > 0)
+        t = (r1 - r2) / jnp.where(edge, curvature, 1.0)
+        p, q = jnp.where(edge, t, p), jnp.where(edge, -t, q)
+    return p, q
+
+
 def projected_equations(G, P, Y, *, fixed_ks: bool = False, conserve_energy: bool = False):
     """The normal equations of the projected ``ngan`` residuals from the
     sums of :func:`projected_sums`, and the projection's kd, ks.
@@ -337,30 +366,24 @@ def projected_equations(G, P, Y, *, fixed_ks: bool = False, conserve_energy: boo
     B = (B1, B2) the sums of u's first two features, the cost is
     Y − 2 zᵀB + zᵀAz. The residual r = √W (kd/π + ks b − ρ) has the
     derivative ∂ᵢr = √W (pᵢ/π + qᵢ b + ks ∂ᵢb), where (pᵢ, qᵢ) = ∂z/∂xᵢ is
-    the derivative of the bounded 2 × 2 solution (forward mode on the
-    small problem, with tangents ∂A12 = Σ W ∂b/π, ∂A22 = 2 Σ W b ∂b,
-    ∂B2 = Σ W ρ ∂b); Jᵀr and JᵀJ are then sums of products of these
-    numbers with the Gram entries: exactly what the chain rule through the
-    projection gives, without touching the data again.
+    the derivative of the bounded 2 × 2 solution
+    (:func:`_coefficient_derivatives`); Jᵀr and JᵀJ are then sums of
+    products of these numbers with the Gram entries: exactly what the
+    chain rule through the projection gives, without touching the data
+    again.
     """
     total = 1.0 if conserve_energy else None
     G = jnp.broadcast_to(G, (P.shape[0], *G.shape[1:]))
     A11, A12, A22 = G[:, 0, 0], G[:, 0, 1], G[:, 1, 1]
     B1, B2 = P[:, 0], P[:, 1]
 
-    def coefficients(a12, a22, b2):
-        return _coefficients(A11, a12, a22, B1, b2, fixed_ks, total)
-
-    kd, ks = coefficients(A12, A22, B2)
+    kd, ks = _coefficients(A11, A12, A22, B1, B2, fixed_ks, total)
     cost = jnp.sum(Y - 2.0 * (kd * B1 + ks * B2) + kd * kd * A11 + 2.0 * kd * ks * A12 + ks * ks * A22)
     if G.shape[-1] == 2:
         return cost, None, None, kd, ks
     D1, D2, D3 = G[:, 0, 2:], G[:, 1, 2:], P[:, 2:]          # (3, k)
     D4 = G[:, 2:, 2:]                                         # (3, k, k)
-    _, (p, q) = jax.vmap(lambda t1, t2, t3: jax.jvp(coefficients, (A12, A22, B2), (t1, t2, t3)),
-                         in_axes=1, out_axes=1)(D1, 2.0 * D2, D3)  # (3, k) each
-    if fixed_ks:
-        q = jnp.zeros_like(q)
+    p, q = _coefficient_derivatives(kd, ks, A11, A12, A22, D1, D2, D3, fixed_ks, total)
     e1 = kd * A11 + ks * A12 - B1                             # ∂cost/∂kd / 2
     e2 = kd * A12 + ks * A22 - B2                             # ∂cost/∂ks / 2
     kc, sc = kd[:, None], ks[:, None]
