@@ -1,5 +1,6 @@
 """Fitting a model to references: separable nonlinear least squares with
-Levenberg–Marquardt (optimistix), batched over references with ``jax.vmap``.
+Levenberg–Marquardt on the normal equations (:mod:`pbrmodels.fits.lm`),
+batched over references with ``jax.vmap``.
 
 Every fit runs in float64: the solver is traced and run inside
 ``jax.enable_x64(True)`` (a thread-local context), so the process-wide
@@ -17,6 +18,21 @@ on θ alone, on the residuals r(θ, kd(θ), ks(θ)). The bounds 0 ≤ kd, ks ≤
 (the range the plugins accept; kd + ks ≤ 1 too with ``conserve_energy``)
 hold exactly (a metal's kd is 0, not 1e-9), and LM has one to four
 unknowns.
+
+The normal equations of a step
+-------------------------------
+Under the ``ngan`` loss the residuals are linear in kd, ks with fixed
+weights W = w cos²θo / Σw, so a pass over the data needs only the Gram
+matrix of the per-pair features u = (1/π, b, ∂b/∂x) (b the lobe) and their
+moments with ρ (:func:`projected_sums`): cost, Jᵀr and JᵀJ of the projected
+residuals follow from these few numbers exactly
+(:func:`projected_equations`). The lobe is evaluated on direction-only
+terms computed once per sample set (:meth:`FitModel.geometry
+<pbrmodels.fits.models.FitModel.geometry>`), once per pair, not per
+channel, where it is grey. Passes run in chunks of :data:`PASS_CHUNK`
+pairs (``lax.scan``). The ``log`` loss is not linear in kd, ks: its normal
+equations come from the residual vector by forward-mode derivatives
+(:func:`residual_problem`).
 
 Phases of one fit
 -----------------
