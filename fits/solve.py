@@ -435,6 +435,23 @@ def projected_problem(model: FitModel, problem, shared, conserve_energy: bool = 
     return linearize, cost, x0_of, unravel
 
 
+def projected_fit(model: FitModel, problem, shared, x, conserve_energy: bool = False):
+    """The model's parameters at flat unknowns ``x`` of the projected
+    ``ngan`` problem (kd, ks by projection, from one cost-only pass) and its
+    f (N, 3) at every pair, from the lobe on precomputed geometry (0 where
+    a direction is below the surface, as the reference formulas)."""
+    data, _ = projected_data(model, problem, shared)
+    _, unravel = ravel_pytree(model.initial(1.0, problem["rho"].dtype))
+    G, P = projected_sums(model, unravel, x, data, False)
+    *_, kd, ks = projected_equations(G, P, jnp.zeros(P.shape[0], P.dtype), fixed_ks=model.fixed_ks,
+                                     conserve_energy=conserve_energy)
+    p = model.constrain(unravel(x))
+    wi, wo = shared["wi"], shared["wo"]
+    lobe = model.lobe(p, model.geometry(wi, wo, problem["fresnel"]))
+    front = ((wi[:, 2] > 0) & (wo[:, 2] > 0))[:, None]
+    return dict(p, kd=kd, ks=ks), jnp.where(front, kd / jnp.pi + ks * lobe, 0.0)
+
+
 def residual_problem(model: FitModel, loss: str, problem, shared, conserve_energy: bool = False):
     """The same as :func:`projected_problem` from the residual vector of
     :func:`make_residuals` (any loss), by forward-mode derivatives."""
@@ -517,8 +534,12 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
                 # -- 4. LM on every pair from the best of phase 3 -------------------
                 linearize, *_ = problem_of(problem, shared)
                 x_best, loss_value, ok, steps, passes = polish(linearize, x_best)
-            best_p = full_params(unravel(x_best), problem, shared)
-        f = model.brdf(best_p, shared["wi"], shared["wo"], problem["fresnel"])
+            if loss == "ngan":
+                best_p, f = projected_fit(model, problem, shared, x_best, conserve_energy)
+            else:
+                best_p = full_params(unravel(x_best), problem, shared)
+        if model.shape is None or loss != "ngan":
+            f = model.brdf(best_p, shared["wi"], shared["wo"], problem["fresnel"])
         sampled = problem.get("mask", jnp.ones_like(shared["weight"]))
         rms, worst = relative_errors(jnp.where(sampled[:, None] > 0, f, 0.0), problem["rho"], shared["cos_o"],
                                      shared["weight"] * sampled)
@@ -571,10 +592,10 @@ def incident_bands(directions: DirectionSet) -> np.ndarray:
     :func:`reflected_light_error`: the set's own θi values, or 1° bands
     where there are more than :data:`MAX_BANDS` of them (the measured set,
     where every pair has its own)."""
-    values, band = np.unique(directions.theta_i, return_inverse=True)
-    if len(values) > MAX_BANDS:
-        band = np.minimum((np.degrees(directions.theta_i)).astype(int), MAX_BANDS - 1)
-    return band.astype(np.int32)
+    theta = directions.theta_i
+    if len(np.unique(theta[:4 * MAX_BANDS])) > MAX_BANDS or len(np.unique(theta)) > MAX_BANDS:
+        return np.minimum((np.degrees(theta)).astype(int), MAX_BANDS - 1).astype(np.int32)
+    return np.unique(theta, return_inverse=True)[1].astype(np.int32)
 
 
 def _reflected_light_error(f, rho, light_weight, band):
