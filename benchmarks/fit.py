@@ -277,7 +277,7 @@ def measured_case(repeats: int) -> None:
             shared = device_shared(shared_np)
             problem = {"rho": jnp.asarray(rho), "fresnel": {}, "mask": jnp.ones(len(d))}
             x0 = jax.flatten_util.ravel_pytree(model.initial(MEASURED_STARTS[name]))[0]
-        residual = lambda x: np.asarray(runs["residuals"](problem, shared, jnp.asarray(x)))  # noqa: E731
+        residual = lambda x: np.asarray(runs["residuals"](problem, shared, np.asarray(x, dtype=np.float64)))  # noqa: E731
         candidates = {"pipeline": pipeline,
                       "lm": lambda: runs["projected"](problem, shared, x0),
                       "lm_residual": lambda: runs["residual"](problem, shared, x0),
@@ -386,13 +386,15 @@ def sweep_parts(whole: bool = True) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             args = (np.stack([rhos[i] for i, _ in members]), [data for _, data in members], d)
-            solve(fit_model, *args)  # compiled (and run) once, as the sweep does
-            single = args[0][:8], args[1][:8], d
-            solve(fit_model, *single, chunk=1)
-            times = timing.alternate({"batch": lambda: solve(fit_model, *args),
-                                      "single": lambda: solve(fit_model, *single, chunk=1)}, 1)
-            solutions = timing.alternate.results["batch"]
-        t_fit, t_single = timing.median(times["batch"]), timing.median(times["single"]) / len(single[0])
+            solve(fit_model, *args)  # compiled for batches of CHUNK (and run once), as the sweep does
+            t4 = time.perf_counter()
+            solutions = solve(fit_model, *args)
+            t_fit = time.perf_counter() - t4
+            # a batch against one at a time, on the same 8 references, alternated
+            few = args[0][:8], args[1][:8], d
+            times = timing.alternate({"batch": lambda: solve(fit_model, *few),
+                                      "single": lambda: solve(fit_model, *few, chunk=1)}, 2)
+        t_batch, t_single = (timing.median(times[k]) / len(few[0]) for k in ("batch", "single"))
         parts = {"trace": t1 - t0, "lower": t2 - t1, "compile": t3 - t2, "fit": t_fit}
         totals = {k: totals[k] + parts[k] for k in totals}
         steps = statistics.median(s.steps for s in solutions)
@@ -400,26 +402,27 @@ def sweep_parts(whole: bool = True) -> None:
         label = fit_model.name + (f" ({fit_model.fresnel})" if fit_model.fresnel else "")
         per_fit = 1e3 * t_fit / len(members)
         print(f"  {label:31s}: trace {parts['trace']:4.1f} s, lower {parts['lower']:3.1f} s, XLA compile "
-              f"{parts['compile']:4.1f} s; {len(members)} fits {t_fit:5.2f} s ({per_fit:.1f} ms per fit in "
-              f"batches of {CHUNK}, {1e3 * t_single:.1f} ms single; median {steps:g} LM steps, {passes:g} passes)",
-              flush=True)
+              f"{parts['compile']:4.1f} s; {len(members)} fits {t_fit:5.2f} s ({per_fit:.1f} ms per fit; on 8 of "
+              f"them {1e3 * t_batch:.1f} ms per fit in batches of {CHUNK}, {1e3 * t_single:.1f} ms one at a time; "
+              f"median {steps:g} LM steps, {passes:g} passes)", flush=True)
         rows.append([label, f"{parts['trace']:.1f} + {parts['lower']:.1f} + {parts['compile']:.1f} s",
-                     f"{len(members)}", f"{t_fit:.2f} s", f"{per_fit:.1f} ms", f"{1e3 * t_single:.1f} ms",
+                     f"{len(members)}", f"{t_fit:.2f} s", f"{1e3 * t_batch:.1f} ms", f"{1e3 * t_single:.1f} ms",
                      f"{steps:g}", f"{passes:g}", f"{1e3 * t_fit / len(members) / passes:.2f} ms"])
     compile_total = totals["trace"] + totals["lower"] + totals["compile"]
     print(f"  all solvers: trace {totals['trace']:.1f} s + lower {totals['lower']:.1f} s + XLA compile "
           f"{totals['compile']:.1f} s = {compile_total:.1f} s to compile; fits {totals['fit']:.1f} s after "
           "compilation", flush=True)
-    note = (f"Trace + lower + XLA compile of each solver for the sweep's batch shape; fits after compilation, "
-            f"in batches of {CHUNK} and one at a time (8 fits). All solvers: {compile_total:.1f} s to compile, "
+    note = (f"Trace + lower + XLA compile of each solver for the sweep's batch shape; its fits after compilation; "
+            f"per fit on its first 8 references in batches of {CHUNK} and one at a time (medians of 2 alternated "
+            f"runs). All solvers: {compile_total:.1f} s to compile, "
             f"fits {totals['fit']:.1f} s.")
     if whole:
         runs = whole_sweep()
         note += (" The whole `pbrmodels fit-sweep --config default` (512 fits, tables and plots): "
                  + ", ".join(f"{k} {v:.1f} s" for k, v in runs.items()) + ".")
     path = timing.write_table(
-        "fit-sweep", ["solver", "trace + lower + compile", "fits", "fits after compilation", "per fit (batch)",
-                      "per fit (single)", "median LM steps", "median passes", "time per pass"],
+        "fit-sweep", ["solver", "trace + lower + compile", "fits", "fits after compilation", f"per fit, batches of {CHUNK} (8 fits)",
+                      "per fit, one at a time (8 fits)", "median LM steps", "median passes", "time per pass"],
         rows, command="python benchmarks/fit.py --sweep-parts", note=note)
     print(f"  table: {path}")
 
