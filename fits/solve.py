@@ -68,7 +68,7 @@ from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import FitModel
 
 #: References per compiled batch. One: measured on the default set (2 cores),
-#: vmapped batches of 4 took 1.4–4 times longer per fit than one at a time
+#: vmapped batches of 4 took 1.3–4 times longer per fit than one at a time
 #: (benchmarks/fit.py --sweep-parts), as every LM loop of a batch runs as long
 #: as its slowest and the batched small k × k algebra costs more than it saves.
 CHUNK = 1
