@@ -1,5 +1,6 @@
 """Fitting a model to references: separable nonlinear least squares with
-Levenberg–Marquardt (optimistix), batched over references with ``jax.vmap``.
+Levenberg–Marquardt on the normal equations (:mod:`pbrmodels.fits.lm`),
+batched over references with ``jax.vmap``.
 
 Every fit runs in float64: the solver is traced and run inside
 ``jax.enable_x64(True)`` (a thread-local context), so the process-wide
@@ -17,6 +18,21 @@ on θ alone, on the residuals r(θ, kd(θ), ks(θ)). The bounds 0 ≤ kd, ks ≤
 (the range the plugins accept; kd + ks ≤ 1 too with ``conserve_energy``)
 hold exactly (a metal's kd is 0, not 1e-9), and LM has one to four
 unknowns.
+
+The normal equations of a step
+-------------------------------
+Under the ``ngan`` loss the residuals are linear in kd, ks with fixed
+weights W = w cos²θo / Σw, so a pass over the data needs only the Gram
+matrix of the per-pair features u = (1/π, b, ∂b/∂x) (b the lobe) and their
+moments with ρ (:func:`projected_sums`): cost, Jᵀr and JᵀJ of the projected
+residuals follow from these few numbers exactly
+(:func:`projected_equations`). The lobe is evaluated on direction-only
+terms computed once per sample set (:meth:`FitModel.geometry
+<pbrmodels.fits.models.FitModel.geometry>`), once per pair, not per
+channel, where it is grey. Passes run in chunks of :data:`PASS_CHUNK`
+pairs (``lax.scan``). The ``log`` loss is not linear in kd, ks: its normal
+equations come from the residual vector by forward-mode derivatives
+(:func:`residual_problem`).
 
 Phases of one fit
 -----------------
@@ -44,14 +60,18 @@ from dataclasses import dataclass, field
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.flatten_util import ravel_pytree
 
-from pbrmodels.fits import executables
+from pbrmodels.fits import executables, lm
 from pbrmodels.fits.directions import DirectionSet
 from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import FitModel
 
-#: References per compiled batch.
-CHUNK = 4
+#: References per compiled batch. One: measured on the default set (2 cores),
+#: vmapped batches of 4 took 1.3–4 times longer per fit than one at a time
+#: (benchmarks/fit.py --sweep-parts), as every LM loop of a batch runs as long
+#: as its slowest and the batched small k × k algebra costs more than it saves.
+CHUNK = 1
 #: Sample sets with more pairs than this (the measured set) run one
 #: reference per batch: padding a batch would multiply the work.
 LARGE_SET = 200_000
@@ -66,11 +86,10 @@ GRID_SIZE = 48
 GRID_RANGE = {"n": (0.5, 3.0e4), "m": (0.004, 1.2)}
 #: LM runs per reference (phase 3).
 N_STARTS = 2
+#: Trial steps per LM run at most.
 MAX_STEPS = 100
-RTOL, ATOL = 1e-6, 1e-12
-#: Norm of every Jacobian column at the start, after scaling (see
-#: :func:`unknown_scales`); ≫ 1 makes the first steps Gauss–Newton steps.
-JACOBIAN_SCALE = 100.0
+#: Pairs per chunk of a pass over the data (at most).
+PASS_CHUNK = 8192
 #: Gauss–Newton steps of the kd, ks projection under the log loss.
 LOG_ITERATIONS = 3
 #: Ngan et al. (2005) leave out directions beyond 80° from the fit.
@@ -97,6 +116,7 @@ class Solution:
     relative_error_fitted: dict
     starts: list = field(default_factory=list)
     reflected_light_error: float = float("nan")
+    passes: int = 0
 
 
 def relative_errors(f, rho, cos_o, weight):
@@ -250,31 +270,211 @@ def make_residuals(model: FitModel, loss: str, conserve_energy: bool = False):
     return full_params, residuals
 
 
-def lm_solver():
-    """The Levenberg–Marquardt solver every fit uses."""
-    import optimistix as optx  # here, not at import: a warm fit runs a stored executable without it
+# --------------------------------------------------------------------------
+# The projected normal equations of the ngan loss
+# --------------------------------------------------------------------------
 
-    return optx.LevenbergMarquardt(rtol=RTOL, atol=ATOL, norm=optx.rms_norm)
+def chunked(tree, size: int = PASS_CHUNK):
+    """Every array of ``tree`` (leading axis N) as (chunks, ≤ ``size``, ...),
+    zero-padded: a pass over the data runs chunk by chunk (``lax.scan``), so
+    that its intermediate arrays stay small. Padding rows carry zero weight."""
+    count = jax.tree.leaves(tree)[0].shape[0]
+    chunks = -(-count // size)
+    rows = -(-count // chunks)
+    rows = -(-rows // 8) * 8
+
+    def split(a):
+        a = jnp.concatenate([a, jnp.zeros((chunks * rows - count, *a.shape[1:]), a.dtype)])
+        return a.reshape(chunks, rows, *a.shape[1:])
+
+    return jax.tree.map(split, tree)
 
 
-def unknown_scales(residuals, y0, args):
-    """Scales d of the unknowns, z = d·y, that give every Jacobian column
-    ∂r/∂z the norm :data:`JACOBIAN_SCALE` at the start.
+def projected_data(model: FitModel, problem, shared):
+    """What a pass of the projected ``ngan`` problem reads, chunked: per pair
+    the weight W = w cos²θo / Σw (0 where a direction is below the
+    surface), the reference ρ and the lobe's geometry; and Σ W ρ² per
+    channel over every pair (the part of the loss no kd, ks changes)."""
+    w = fit_weight(problem, shared)
+    W = w / jnp.sum(w) * jnp.square(shared["cos_o"])
+    wi, wo = shared["wi"], shared["wo"]
+    front = (wi[:, 2] > 0) & (wo[:, 2] > 0)
+    y = problem["rho"]
+    data = {"W": jnp.where(front, W, 0.0), "rho": y, "geometry": model.geometry(wi, wo, problem["fresnel"])}
+    return chunked(data), jnp.sum(W[:, None] * y * y, axis=0)
 
-    optimistix's LM damps with λ·I (λ = 1 / trust-region size, 1 at the
-    start), which is not scale invariant: with ‖∂r/∂y‖ ≈ 1, as the
-    normalized losses have, every step would be a third of a Gauss–Newton
-    step and convergence linear. MINPACK scales the unknowns by the
-    Jacobian's column norms for the same reason; so do we.
+
+def projected_sums(model: FitModel, unravel, x, data, derivatives: bool):
+    """One pass over the data at flat unknowns ``x``: with the per-pair
+    features u = (1/π, b, ∂b/∂x₁ … ∂b/∂x_k) (b the lobe; the derivatives
+    when ``derivatives``), the weighted Gram matrix G = Σ W u uᵀ (Cb, m, m)
+    and the moments P = Σ W u ρ (3, m), chunk by chunk."""
+
+    def lobe(z, geometry):
+        return model.lobe(model.constrain(unravel(z)), geometry)
+
+    def sums(chunk):
+        geometry = chunk["geometry"]
+        if derivatives:
+            basis = jnp.eye(x.shape[0], dtype=x.dtype)
+            b, db = jax.vmap(lambda e: jax.jvp(lambda z: lobe(z, geometry), (x,), (e,)),
+                             out_axes=(None, -1))(basis)
+            u = jnp.concatenate([jnp.full_like(b, 1.0 / jnp.pi)[..., None], b[..., None], db], axis=-1)
+        else:
+            b = lobe(x, geometry)
+            u = jnp.stack([jnp.full_like(b, 1.0 / jnp.pi), b], axis=-1)
+        Wu = chunk["W"][:, None, None] * u
+        return jnp.einsum("nci,ncj->cij", Wu, u), jnp.sum(Wu * chunk["rho"][:, :, None], axis=0)
+
+    def add(total, chunk):
+        G, P = sums(chunk)
+        return (total[0] + G, total[1] + P), None
+
+    first = jax.tree.map(lambda a: a[0], data)
+    start = sums(first)
+    if jax.tree.leaves(data)[0].shape[0] == 1:
+        return start
+    rest = jax.tree.map(lambda a: a[1:], data)
+    return jax.lax.scan(add, start, rest)[0]
+
+
+def _coefficients(A11, A12, A22, B1, B2, fixed_ks: bool, total):
+    """kd, ks per channel from the weighted sums (as :func:`project`)."""
+    if fixed_ks:
+        kd = jnp.clip((B1 - A12) / A11, 0.0, 1.0)
+        if total is not None:
+            kd = jnp.zeros_like(kd)  # kd + 1 ≤ 1
+        return kd, jnp.ones_like(kd)
+    return nnls2(A11, A12, jnp.maximum(A22, 1e-300), B1, B2, 1.0, total)
+
+
+def _coefficient_derivatives(kd, ks, A11, A12, A22, D1, D2, D3, fixed_ks: bool, total):
+    """(p, q) = ∂(kd, ks)/∂xᵢ (3, k) of the bounded 2 × 2 solution, on its
+    active set: A z = B on the free coefficients, with ∂A12 = D1,
+    ∂A22 = 2 D2, ∂B2 = D3, so ∂z solves A_F ∂z_F = (∂B − ∂A z)_F; a
+    coefficient at a bound does not move, and on the edge kd + ks = total
+    the two move together. (The derivative autodiff gives through
+    :func:`nnls2`, in closed form: far fewer operations to compile.)"""
+    kc, sc = kd[:, None], ks[:, None]
+    a11, a12, a22 = A11[:, None], A12[:, None], A22[:, None]
+    r1 = -D1 * sc                       # (∂B − ∂A z) for kd
+    r2 = D3 - D1 * kc - 2.0 * D2 * sc   # ... and for ks
+    free_kd = (kc > 0) & (kc < 1)
+    if fixed_ks:
+        return jnp.where(free_kd, r1 / a11, 0.0), jnp.zeros_like(r1)
+    free_ks = (sc > 0) & (sc < 1)
+    det = a11 * a22 - a12 * a12
+    both = free_kd & free_ks & (det > 0)
+    safe = jnp.where(both, det, 1.0)
+    p = jnp.where(both, (a22 * r1 - a12 * r2) / safe, jnp.where(free_kd & ~free_ks, r1 / a11, 0.0))
+    q = jnp.where(both, (a11 * r2 - a12 * r1) / safe,
+                  jnp.where(free_ks & ~free_kd, r2 / jnp.maximum(a22, 1e-300), 0.0))
+    if total is not None:
+        curvature = a11 - 2.0 * a12 + a22
+        edge = free_kd & free_ks & (kc + sc >= total * (1.0 - 1e-12)) & (curvature > 0)
+        t = (r1 - r2) / jnp.where(edge, curvature, 1.0)
+        p, q = jnp.where(edge, t, p), jnp.where(edge, -t, q)
+    return p, q
+
+
+def projected_equations(G, P, Y, *, fixed_ks: bool = False, conserve_energy: bool = False):
+    """The normal equations of the projected ``ngan`` residuals from the
+    sums of :func:`projected_sums`, and the projection's kd, ks.
+
+    Per channel, with z = (kd, ks), A = [[A11, A12], [A12, A22]] and
+    B = (B1, B2) the sums of u's first two features, the cost is
+    Y − 2 zᵀB + zᵀAz. The residual r = √W (kd/π + ks b − ρ) has the
+    derivative ∂ᵢr = √W (pᵢ/π + qᵢ b + ks ∂ᵢb), where (pᵢ, qᵢ) = ∂z/∂xᵢ is
+    the derivative of the bounded 2 × 2 solution
+    (:func:`_coefficient_derivatives`); Jᵀr and JᵀJ are then sums of
+    products of these numbers with the Gram entries: exactly what the
+    chain rule through the projection gives, without touching the data
+    again.
     """
-    jac = jax.jacfwd(lambda y: residuals(y, args))(y0)
-    norms = jax.tree.map(lambda j: jnp.sqrt(jnp.sum(jnp.square(j), axis=0)), jac)
-    return jax.tree.map(lambda n: jnp.maximum(n, 1e-12) / JACOBIAN_SCALE, norms)
+    total = 1.0 if conserve_energy else None
+    G = jnp.broadcast_to(G, (P.shape[0], *G.shape[1:]))
+    A11, A12, A22 = G[:, 0, 0], G[:, 0, 1], G[:, 1, 1]
+    B1, B2 = P[:, 0], P[:, 1]
+
+    kd, ks = _coefficients(A11, A12, A22, B1, B2, fixed_ks, total)
+    cost = jnp.sum(Y - 2.0 * (kd * B1 + ks * B2) + kd * kd * A11 + 2.0 * kd * ks * A12 + ks * ks * A22)
+    if G.shape[-1] == 2:
+        return cost, None, None, kd, ks
+    D1, D2, D3 = G[:, 0, 2:], G[:, 1, 2:], P[:, 2:]          # (3, k)
+    D4 = G[:, 2:, 2:]                                         # (3, k, k)
+    p, q = _coefficient_derivatives(kd, ks, A11, A12, A22, D1, D2, D3, fixed_ks, total)
+    e1 = kd * A11 + ks * A12 - B1                             # ∂cost/∂kd / 2
+    e2 = kd * A12 + ks * A22 - B2                             # ∂cost/∂ks / 2
+    kc, sc = kd[:, None], ks[:, None]
+    gradient = jnp.sum(p * e1[:, None] + q * e2[:, None] + sc * (kc * D1 + sc * D2 - D3), axis=0)
+    outer = lambda a, b: a[:, :, None] * b[:, None, :]        # noqa: E731
+    hessian = (outer(p, p) * A11[:, None, None] + (outer(p, q) + outer(q, p)) * A12[:, None, None]
+               + outer(q, q) * A22[:, None, None]
+               + sc[:, :, None] * (outer(p, D1) + outer(D1, p) + outer(q, D2) + outer(D2, q))
+               + (sc * sc)[:, :, None] * D4)
+    return cost, gradient, jnp.sum(hessian, axis=0), kd, ks
 
 
-def scaled(residuals, scale):
-    """The residuals as a function of the scaled unknowns z = d·y."""
-    return lambda z, args: residuals(jax.tree.map(jnp.divide, z, scale), args)
+def projected_problem(model: FitModel, problem, shared, conserve_energy: bool = False):
+    """``(linearize, cost, x0_of)`` of a reference's projected ``ngan``
+    problem over flat unknowns x: ``linearize(x)`` the
+    :class:`~pbrmodels.fits.lm.NormalEquations` (one pass), ``cost(x)`` the
+    loss alone (one cheaper pass), ``x0_of(shape value)`` the start."""
+    data, Y = projected_data(model, problem, shared)
+    _, unravel = ravel_pytree(model.initial(1.0, problem["rho"].dtype))
+    options = {"fixed_ks": model.fixed_ks, "conserve_energy": conserve_energy}
+
+    def linearize(x):
+        cost, gradient, hessian, _, _ = projected_equations(*projected_sums(model, unravel, x, data, True), Y,
+                                                            **options)
+        return lm.NormalEquations(cost, gradient, hessian)
+
+    def cost(x):
+        return projected_equations(*projected_sums(model, unravel, x, data, False), Y, **options)[0]
+
+    def x0_of(value):
+        return ravel_pytree(model.initial(value, problem["rho"].dtype))[0]
+
+    return linearize, cost, x0_of, unravel
+
+
+def projected_fit(model: FitModel, problem, shared, x, conserve_energy: bool = False):
+    """The model's parameters at flat unknowns ``x`` of the projected
+    ``ngan`` problem (kd, ks by projection, from one cost-only pass) and its
+    f (N, 3) at every pair, from the lobe on precomputed geometry (0 where
+    a direction is below the surface, as the reference formulas)."""
+    data, _ = projected_data(model, problem, shared)
+    _, unravel = ravel_pytree(model.initial(1.0, problem["rho"].dtype))
+    G, P = projected_sums(model, unravel, x, data, False)
+    *_, kd, ks = projected_equations(G, P, jnp.zeros(P.shape[0], P.dtype), fixed_ks=model.fixed_ks,
+                                     conserve_energy=conserve_energy)
+    p = model.constrain(unravel(x))
+    wi, wo = shared["wi"], shared["wo"]
+    lobe = model.lobe(p, model.geometry(wi, wo, problem["fresnel"]))
+    front = ((wi[:, 2] > 0) & (wo[:, 2] > 0))[:, None]
+    return dict(p, kd=kd, ks=ks), jnp.where(front, kd / jnp.pi + ks * lobe, 0.0)
+
+
+def residual_problem(model: FitModel, loss: str, problem, shared, conserve_energy: bool = False):
+    """The same as :func:`projected_problem` from the residual vector of
+    :func:`make_residuals` (any loss), by forward-mode derivatives."""
+    _, residuals = make_residuals(model, loss, conserve_energy)
+    _, unravel = ravel_pytree(model.initial(1.0, problem["rho"].dtype))
+    args = (problem, shared)
+
+    def flat(x, a):
+        return residuals(unravel(x), a)
+
+    def linearize(x):
+        return lm.residual_normal_equations(flat, x, args)
+
+    def cost(x):
+        return jnp.sum(jnp.square(flat(x, args)))
+
+    def x0_of(value):
+        return ravel_pytree(model.initial(value, problem["rho"].dtype))[0]
+
+    return linearize, cost, x0_of, unravel
 
 
 def _every(problem, shared, stride: int):
@@ -297,48 +497,52 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
     full_params, residuals = make_residuals(model, loss, conserve_energy)
     grid = _shape_grid(model)
 
-    def polish(y0, args):
-        import optimistix as optx  # traced only when the solver is compiled
+    def problem_of(problem, shared):
+        if loss == "ngan":
+            return projected_problem(model, problem, shared, conserve_energy)
+        return residual_problem(model, loss, problem, shared, conserve_energy)
 
-        solver = lm_solver()
-        scale = unknown_scales(residuals, y0, args)
-        sol = optx.least_squares(scaled(residuals, scale), solver, jax.tree.map(jnp.multiply, y0, scale),
-                                 args=args, max_steps=max_steps, throw=False)
-        y = jax.tree.map(jnp.divide, sol.value, scale)
-        r = residuals(y, args)
-        return y, jnp.sum(r * r), sol.result == optx.RESULTS.successful, sol.stats["num_steps"]
+    def polish(linearize, x0):
+        result = lm.levenberg_marquardt(linearize, x0, max_steps=max_steps)
+        return result.x, result.cost, result.converged, result.steps, result.passes
 
     def one(problem, shared):
         args = (problem, shared)
-        search = args if stride == 1 else _every(problem, shared, stride)
         dtype = problem["rho"].dtype
         if model.shape is None:
             # Lambert: nothing nonlinear, the projection is the fit.
             r = residuals({}, args)
             best_p = full_params({}, problem, shared)
-            loss_value, ok, steps = jnp.sum(r * r), jnp.asarray(True), jnp.asarray(0)
+            loss_value, ok, steps, passes = jnp.sum(r * r), jnp.asarray(True), jnp.asarray(0), jnp.asarray(1)
             starts = jnp.ones(1, dtype)
             start_losses, start_ok = loss_value[None], ok[None]
         else:
+            search = args if stride == 1 else _every(problem, shared, stride)
+            linearize, cost, x0_of, unravel = problem_of(*search)
             # -- 1. grid over the shape parameter ------------------------------
             values = jnp.asarray(grid, dtype=dtype)
-            curve = jax.lax.map(lambda s: jnp.sum(jnp.square(residuals(model.initial(s, dtype), search))),
-                                values, batch_size=8)
+            curve = jax.lax.map(lambda s: cost(x0_of(s)), values, batch_size=8)
             curve = jnp.where(jnp.isfinite(curve), curve, jnp.inf)
             # -- 2. starting points --------------------------------------------
             starts = values[_lowest_minima(curve, N_STARTS)]
             # -- 3. LM polish from each ----------------------------------------
-            ys, start_losses, start_ok, all_steps = jax.vmap(
-                lambda s: polish(model.initial(s, dtype), search))(starts)
+            xs, start_losses, start_ok, all_steps, all_passes = jax.vmap(
+                lambda s: polish(linearize, x0_of(s)))(starts)
             start_losses = jnp.where(jnp.isfinite(start_losses), start_losses, jnp.inf)
             best = jnp.argmin(start_losses)
-            y_best = jax.tree.map(lambda a: a[best], ys)
+            x_best = xs[best]
             loss_value, ok, steps = start_losses[best], start_ok[best], all_steps[best]
+            passes = jnp.sum(all_passes) + GRID_SIZE  # passes over the (search) set
             if stride > 1:
                 # -- 4. LM on every pair from the best of phase 3 -------------------
-                y_best, loss_value, ok, steps = polish(y_best, args)
-            best_p = full_params(y_best, problem, shared)
-        f = model.brdf(best_p, shared["wi"], shared["wo"], problem["fresnel"])
+                linearize, *_ = problem_of(problem, shared)
+                x_best, loss_value, ok, steps, passes = polish(linearize, x_best)
+            if loss == "ngan":
+                best_p, f = projected_fit(model, problem, shared, x_best, conserve_energy)
+            else:
+                best_p = full_params(unravel(x_best), problem, shared)
+        if model.shape is None or loss != "ngan":
+            f = model.brdf(best_p, shared["wi"], shared["wo"], problem["fresnel"])
         sampled = problem.get("mask", jnp.ones_like(shared["weight"]))
         rms, worst = relative_errors(jnp.where(sampled[:, None] > 0, f, 0.0), problem["rho"], shared["cos_o"],
                                      shared["weight"] * sampled)
@@ -347,8 +551,11 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
         rms_fit, worst_fit = relative_errors(jnp.where(inside[:, None], f, 0.0),
                                              jnp.where(inside[:, None], problem["rho"], 0.0),
                                              shared["cos_o"], weights)
-        return {"params": best_p, "loss": loss_value, "ok": ok, "steps": steps, "rms": rms, "max": worst,
-                "f": jnp.where(sampled[:, None] > 0, f, 0.0),
+        light = fit_weight(problem, shared) * shared["cos_o"]  # the fitted, sampled pairs' w cos θo
+        reflected = _reflected_light_error(jnp.where(light[:, None] > 0, f, 0.0),
+                                           jnp.where(light[:, None] > 0, problem["rho"], 0.0), light, shared["band"])
+        return {"params": best_p, "loss": loss_value, "ok": ok, "steps": steps, "passes": passes,
+                "rms": rms, "max": worst, "reflected_light_error": reflected,
                 "rms_fitted": rms_fit, "max_fitted": worst_fit,
                 "starts": starts, "start_losses": start_losses, "start_ok": start_ok}
 
@@ -357,10 +564,12 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
 
 def shared_data(directions: DirectionSet, max_theta_deg: float = MAX_THETA_DEG) -> dict:
     """The direction set as solver data; ``fit_weight`` is its quadrature
-    weight with directions beyond ``max_theta_deg`` (θi or θo) left out."""
+    weight with directions beyond ``max_theta_deg`` (θi or θo) left out,
+    ``band`` the pairs' bands of :func:`incident_bands`."""
     inside = shared_inside(directions, max_theta_deg)
     return {"wi": directions.wi, "wo": directions.wo, "cos_o": directions.cos_theta_o,
-            "weight": directions.weight, "fit_weight": np.where(inside, directions.weight, 0.0)}
+            "weight": directions.weight, "fit_weight": np.where(inside, directions.weight, 0.0),
+            "band": incident_bands(directions)}
 
 
 def _padded(array: np.ndarray, count: int, zero: bool) -> np.ndarray:
@@ -377,6 +586,32 @@ def shared_inside(directions: DirectionSet, max_theta_deg: float) -> np.ndarray:
     return (directions.wi[:, 2] >= limit) & (directions.wo[:, 2] >= limit) & (directions.weight > 0)
 
 
+#: Incident-direction bands of :func:`reflected_light_error` at most (1° each up to 90°).
+MAX_BANDS = 90
+
+
+def incident_bands(directions: DirectionSet) -> np.ndarray:
+    """The band of every pair's incident direction θi in
+    :func:`reflected_light_error`: the set's own θi values, or 1° bands
+    where there are more than :data:`MAX_BANDS` of them (the measured set,
+    where every pair has its own)."""
+    theta = directions.theta_i
+    if len(np.unique(theta[:4 * MAX_BANDS])) > MAX_BANDS or len(np.unique(theta)) > MAX_BANDS:
+        return np.minimum((np.degrees(theta)).astype(int), MAX_BANDS - 1).astype(np.int32)
+    return np.unique(theta, return_inverse=True)[1].astype(np.int32)
+
+
+def _reflected_light_error(f, rho, light_weight, band):
+    """:func:`reflected_light_error` from the fitted and reference f (N, 3),
+    the weights w cos θo (0 where a pair is left out) and the bands."""
+    a_ref = jax.ops.segment_sum(light_weight[:, None] * rho, band, MAX_BANDS)
+    a_fit = jax.ops.segment_sum(light_weight[:, None] * f, band, MAX_BANDS)
+    ok = a_ref > 1e-12
+    errors = jnp.where(ok, jnp.abs(a_fit - a_ref) / jnp.where(ok, a_ref, 1.0), 0.0)
+    count = jnp.sum(ok)
+    return jnp.where(count > 0, jnp.sum(errors) / jnp.maximum(count, 1), jnp.nan)
+
+
 def reflected_light_error(f: np.ndarray, rho: np.ndarray, directions: DirectionSet, max_theta_deg: float) -> float:
     """How much more or less light the fitted model reflects than the
     reference: for each incident direction θi of the set, the relative
@@ -386,25 +621,22 @@ def reflected_light_error(f: np.ndarray, rho: np.ndarray, directions: DirectionS
 
     ``f`` and ``rho`` are the fitted and the reference BRDF at every pair of
     ``directions``, (N, 3); pairs where ``rho`` is NaN (not measured) are
-    left out. :func:`solve` computes it for every fit
-    (:attr:`Solution.reflected_light_error`).
+    left out. :func:`solve` computes it for every fit, inside its compiled
+    solver (:attr:`Solution.reflected_light_error`).
     """
     inside = shared_inside(directions, max_theta_deg) & np.all(np.isfinite(rho), axis=1)
-    f = np.asarray(f)[inside]
-    w = (directions.weight * directions.cos_theta_o)[inside][:, None]
-    theta = directions.theta_i[inside]
-    # Incident directions: the set's own θi, or 1° bands where every pair has
-    # its own (the measured set), summed with bincount (not a loop per θi).
-    values, band = np.unique(theta, return_inverse=True)
-    if len(values) > 90:
-        band = np.minimum((np.degrees(theta)).astype(int), 89)
-    count = int(band.max()) + 1
-    f = np.broadcast_to(f, (len(theta), 3))
-    a_ref = np.stack([np.bincount(band, w[:, 0] * rho[inside][:, c], count) for c in range(3)], axis=1)
-    a_fit = np.stack([np.bincount(band, w[:, 0] * f[:, c], count) for c in range(3)], axis=1)
-    ok = a_ref > 1e-12
-    errors = np.abs(a_fit[ok] - a_ref[ok]) / a_ref[ok]
-    return round(float(np.mean(errors)), 4) if errors.size else float("nan")
+    light_weight = np.where(inside, directions.weight * directions.cos_theta_o, 0.0)
+    with jax.enable_x64(True):
+        f = np.broadcast_to(np.asarray(f, dtype=np.float64), rho.shape)
+        value = _reflected_light_error(jnp.asarray(np.where(inside[:, None], f, 0.0)),
+                                       jnp.asarray(np.where(inside[:, None], rho, 0.0)),
+                                       jnp.asarray(light_weight), jnp.asarray(incident_bands(directions)))
+    return _rounded(value)
+
+
+def _rounded(value) -> float:
+    value = float(value)
+    return round(value, 4) if np.isfinite(value) else float("nan")
 
 
 def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: DirectionSet, *,
@@ -427,7 +659,6 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
     if not 0.0 < max_theta_deg <= 90.0:
         raise ValueError(f"max_theta_deg must be in (0, 90], got {max_theta_deg}")
     count = len(rhos)
-    originals = rhos
     pairs = -(-len(directions) // PAIR_BUCKET) * PAIR_BUCKET
     # Samples that are NaN (not measured) get zero weight through a mask.
     masks = [np.all(np.isfinite(np.asarray(r)), axis=1) for r in rhos]
@@ -439,7 +670,8 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
     with jax.enable_x64(True):
         stride = max(1, pairs // SEARCH_PAIRS)
         solver = batch_solver(model, loss, bool(conserve_energy), MAX_STEPS, stride)
-        shared = {k: jnp.asarray(_padded(v, pairs, zero=k.endswith("weight")), dtype=jnp.float64)
+        shared = {k: jnp.asarray(_padded(v, pairs, zero=k.endswith("weight")),
+                                 dtype=jnp.int32 if k == "band" else jnp.float64)
                   for k, v in shared_data(directions, max_theta_deg).items()}
         for lo in range(0, count, chunk):
             block = list(range(lo, min(count, lo + chunk)))
@@ -452,14 +684,7 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
             batch["mask"] = jnp.asarray(np.stack([masks[b] for b in block]), dtype=jnp.float64)
             run = executables.compiled(solver, (model.name, model.fresnel, loss, bool(conserve_energy), MAX_STEPS,
                                                 stride), batch, shared)
-            out = jax.tree.map(np.asarray, run(batch, shared))
-            # The fitted f at every pair is reduced to one figure per fit here, chunk by
-            # chunk: kept for all fits of a large set it would cost as much memory as the samples.
-            f = out.pop("f")
-            errors = [reflected_light_error(f[j, :len(directions)], np.asarray(originals[b]), directions,
-                                            max_theta_deg) for j, b in enumerate(block[:count - lo])]
-            out["reflected_light_error"] = np.array(errors + errors[-1:] * (len(block) - len(errors)))
-            outputs.append(out)
+            outputs.append(jax.tree.map(np.asarray, run(batch, shared)))
             if progress is not None:
                 progress(min(count, lo + chunk) - lo)
     out = jax.tree.map(lambda *xs: np.concatenate(xs)[:count], *outputs)
@@ -468,11 +693,12 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
 
 def _solution(out: dict, b: int) -> Solution:
     return Solution(
-        reflected_light_error=float(out["reflected_light_error"][b]),
+        reflected_light_error=_rounded(out["reflected_light_error"][b]),
         params={k: np.asarray(v[b]) for k, v in out["params"].items()},
         loss=float(out["loss"][b]),
         converged=bool(out["ok"][b]) and bool(np.isfinite(out["loss"][b])),
         steps=int(out["steps"][b]),
+        passes=int(out["passes"][b]),
         relative_error={"rms": [float(v) for v in out["rms"][b]], "max": [float(v) for v in out["max"][b]]},
         relative_error_fitted={"rms": [float(v) for v in out["rms_fitted"][b]],
                                "max": [float(v) for v in out["max_fitted"][b]]},
