@@ -49,6 +49,10 @@ Validation [:mod:`pbrmodels.validation`]
     :func:`validate` (every check on any BSDF, one of ours, a Mitsuba
     built-in or the user's own plugin, into a report); the subpackage
     ``pbrmodels.validation`` has each check as a function.
+The explorer [:mod:`pbrmodels.explore`]
+    :func:`explore` (lobes, albedo, previews and fits of a model against a
+    reference, live in a Jupyter notebook; ``pbrmodels explore`` serves the
+    same page in the browser).
 Measured materials [:mod:`pbrmodels.measured`]
     the module ``pbrmodels.measured``: ``read_merl``, ``write_merl``,
     ``tabulate_bsdf`` (a MERL table of any Mitsuba BSDF) and the half/diff
@@ -103,6 +107,8 @@ _LAZY = {
     "render_previews": "pbrmodels.preview",
     # validation
     "validate": "pbrmodels.validation.runner",
+    # the interactive explorer (Bokeh; in Jupyter)
+    "explore": "pbrmodels.explore",
     # geometry
     "uv_sphere": "pbrmodels.lowpoly",
     "to_mitsuba_mesh": "pbrmodels.lowpoly",

@@ -39,7 +39,7 @@ import traceback
 from pbrmodels.errors import UserError, user_message
 
 #: Subcommand modules under pbrmodels.commands, in the order ``--help`` lists them.
-COMMANDS = ["render", "halftone", "compare", "report", "fit", "fit-sweep", "validate"]
+COMMANDS = ["render", "halftone", "compare", "report", "fit", "fit-sweep", "validate", "explore"]
 
 #: How often (seconds) the main thread looks at the worker; a signal wakes it sooner.
 _POLL = 0.02

@@ -1,0 +1,122 @@
+"""The explorer's material preview: model and reference rendered side by
+side, progressively, in a thread of their own.
+
+Each change of either material starts a new job: the
+:func:`pbrmodels.scenes.material_preview` scene of both is loaded once and
+rendered by :func:`pbrmodels.render.render_scene` in passes of growing spp
+(:data:`PASS_SPP`, fresh seeds), summed by
+:class:`pbrmodels.convergence.PassSums`; after every pass the running means
+go to ``on_frame``. A newer job stops the old one between passes.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+#: Preview size (width, height) and the spp of its passes (256 in all).
+RESOLUTION = (128, 96)
+PASS_SPP = (1, 1, 2, 4, 8, 16, 32, 64, 128)
+
+
+class ProgressivePreview:
+    """Renders the newest (model, reference) pair, pass after pass.
+
+    Parameters
+    ----------
+    on_frame : callable
+        ``on_frame(job, model_image, reference_image, spp)`` after each pass
+        (linear RGB (H, W, 3) float32 arrays), from the preview's thread.
+    on_error : callable
+        ``on_error(job, message)`` when a material cannot be rendered.
+    lock : threading.RLock
+        Held around every Mitsuba call.
+    """
+
+    def __init__(self, on_frame, on_error, lock, *, resolution=RESOLUTION, pass_spp=PASS_SPP,
+                 variant: str = "llvm_ad_rgb"):
+        self.on_frame, self.on_error, self.lock = on_frame, on_error, lock
+        self.resolution, self.pass_spp, self.variant = tuple(resolution), tuple(pass_spp), variant
+        self._job = 0
+        self._materials = None
+        self._wake = threading.Condition()
+        self._stopped = False
+        self._thread = threading.Thread(target=self._run, name="pbrmodels explore preview", daemon=True)
+        self._thread.start()
+
+    def show(self, model_bsdf: dict, reference_bsdf: dict) -> int:
+        """Start rendering these two ``load_dict`` dictionaries; returns the job number."""
+        with self._wake:
+            self._job += 1
+            self._materials = (self._job, dict(model_bsdf), dict(reference_bsdf))
+            self._wake.notify()
+            return self._job
+
+    def stop(self) -> None:
+        with self._wake:
+            self._stopped = True
+            self._wake.notify()
+
+    # ------------------------------------------------------------------ the thread
+
+    def _current(self, job: int) -> bool:
+        return not self._stopped and job == self._job
+
+    def _run(self) -> None:
+        while True:
+            with self._wake:
+                while self._materials is None and not self._stopped:
+                    self._wake.wait()
+                if self._stopped:
+                    return
+                job, model_bsdf, reference_bsdf = self._materials
+                self._materials = None
+            try:
+                self._render(job, model_bsdf, reference_bsdf)
+            except Exception as error:  # noqa: BLE001 - shown in the page, the thread goes on
+                from pbrmodels.errors import user_message
+
+                self.on_error(job, user_message(error) or f"{type(error).__name__}: {error}")
+
+    def _render(self, job: int, model_bsdf: dict, reference_bsdf: dict) -> None:
+        from pbrmodels.convergence import PassSums
+        from pbrmodels.errors import UserError
+        from pbrmodels.render import render_scene
+        from pbrmodels.scenes import material_preview
+
+        scenes = {}
+        with self.lock:
+            from pbrmodels.fits.reference import activate
+            import mitsuba as mi
+
+            activate(self.variant)
+            for name, bsdf in (("model", model_bsdf), ("reference", reference_bsdf)):
+                try:
+                    scenes[name] = mi.load_dict(material_preview(bsdf, self.resolution))
+                except Exception as error:  # noqa: BLE001 - Mitsuba's parser errors
+                    from pbrmodels.render import mitsuba_message
+
+                    raise UserError(f"preview of the {name}: {mitsuba_message(error)}") from None
+        sums = {name: PassSums() for name in scenes}
+        for index, spp in enumerate(self.pass_spp):
+            if not self._current(job):
+                return
+            with self.lock:
+                for name, scene in scenes.items():
+                    image, _ = render_scene(scene, spp=spp, seed=index)
+                    sums[name].add(image[..., :3], spp)
+            if not self._current(job):
+                return
+            self.on_frame(job, sums["model"].mean.astype(np.float32), sums["reference"].mean.astype(np.float32),
+                          sums["model"].spp)
+
+
+def to_rgba(image: np.ndarray) -> np.ndarray:
+    """A linear RGB image (H, W, 3) as Bokeh's ``image_rgba`` wants it: (H, W)
+    uint32 RGBA, sRGB-encoded, row 0 at the bottom."""
+    from pbrmodels.imaging import linear_to_srgb, to_uint8
+
+    rgb = to_uint8(linear_to_srgb(np.asarray(image)[..., :3]))
+    rgba = np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=-1)
+    return np.ascontiguousarray(rgba[::-1]).view(np.uint32)[..., 0]
