@@ -61,6 +61,11 @@ def run(args) -> int:
     srv.check_port_free(host, port)
     enable_jax_compilation_cache()
     Explorer(**start)  # the start values load (and JAX and Mitsuba warm up) before the first page
+    import mitsuba as mi
+
+    # Mitsuba logs on standard output, which stays empty; its one warning here would be the
+    # "Received interrupt signal" of a preview pass that Ctrl-C meets (the page shows its own notes).
+    mi.set_log_level(mi.LogLevel.Error)
 
     # -- serve until interrupted -----------------------------------------------
     asyncio.set_event_loop(asyncio.new_event_loop())

@@ -58,6 +58,7 @@ class ExplorerPage:
                                      options=[("reference", "the reference's own"), ("F0", "Schlick F0"),
                                               ("eta", "dielectric η")], width=CONTROLS_WIDTH - 20)
         self.sliders: dict[str, Slider] = {}
+        self._slider_pool: dict[str, Slider] = {}
         self.slider_column = self._column()
         self.reference_select = Select(title="Reference", name="reference_kind", value=e.reference_kind,
                                        options=list(references.KINDS), width=CONTROLS_WIDTH - 20)
@@ -243,18 +244,30 @@ class ExplorerPage:
     # ------------------------------------------------------------------ events
 
     def rebuild_sliders(self) -> None:
-        """One slider per parameter of the current model (RGB parameters: one per channel)."""
+        """One slider per parameter of the current model (RGB parameters: one per channel).
+
+        Sliders are made once per name and reused (each name is one model of
+        the document, as the page's scripts and tests find them)."""
         from bokeh.models import Slider
 
         e = self.explorer
         self.sliders = {}
-        for name in models.slider_names(e.model, e.fresnel):
-            p = models._parameter(e.model, e.fresnel, name)
-            value = e.values[name]
-            slider = Slider(title=name, name=f"slider:{name}", start=p.start, end=max(p.end, value), step=p.step,
-                            value=value, width=CONTROLS_WIDTH - 20, format="0[.]000")
-            slider.on_change("value", lambda attr, old, new, name=name: self._guard(self.on_slider, name, new))
-            self.sliders[name] = slider
+        self._quiet = True
+        try:
+            for name in models.slider_names(e.model, e.fresnel):
+                p = models._parameter(e.model, e.fresnel, name)
+                value = e.values[name]
+                slider = self._slider_pool.get(name)
+                if slider is None:
+                    slider = Slider(title=name, name=f"slider:{name}", start=p.start, end=max(p.end, value),
+                                    step=p.step, value=value, width=CONTROLS_WIDTH - 20, format="0[.]000")
+                    slider.on_change("value", lambda attr, old, new, name=name: self._guard(self.on_slider, name, new))
+                    self._slider_pool[name] = slider
+                else:
+                    slider.update(start=p.start, end=max(p.end, value), step=p.step, value=value)
+                self.sliders[name] = slider
+        finally:
+            self._quiet = False
         self.slider_column.children = list(self.sliders.values())
         self.fresnel_select.visible = e.model == "torrance_sparrow"
 
