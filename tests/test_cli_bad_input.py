@@ -184,6 +184,18 @@ def _table():
         ("sweep-malformed", ["fit-sweep", "--config", "{sweep_malformed.json}", "--out", "s"], "malformed JSON"),
         ("sweep-model", ["fit-sweep", "--config", "{sweep_bad_model.json}", "--out", "s"], "gouraud"),
         ("sweep-delta-reference", ["fit-sweep", "--config", "{sweep_delta.json}", "--out", "s"], "no glossy lobe"),
+        # ---- explore (every mistake is found before the server starts)
+        ("explore-port-text", ["explore", "--port", "abc"], "argument --port: invalid int value"),
+        ("explore-port-negative", ["explore", "--port", "-1"], "--port must be an integer in [0, 65535]"),
+        ("explore-port-absurd", ["explore", "--port", "70000"], "--port must be an integer in [0, 65535]"),
+        ("explore-host-unknown", ["explore", "--host", "no-such-host.invalid"],
+         "--host 'no-such-host.invalid' is not an address or name of this machine"),
+        ("explore-host-not-mine", ["explore", "--host", "192.0.2.1"], "--host '192.0.2.1': cannot listen there"),
+        ("explore-model", ["explore", "--model", "gouraud"], "unknown model 'gouraud'"),
+        ("explore-reference-delta", ["explore", "--reference", '{"type": "dielectric"}'], "no glossy lobe"),
+        ("explore-reference-bad-alpha", ["explore", "--reference", '{"type": "roughconductor", "alpha": 0}'],
+         "alpha must be a positive number"),
+        ("explore-url-file-proc", ["explore", "--url-file", "/proc/url"], "virtual file system"),
         *_json_argument_table(),
     ]
 
@@ -194,6 +206,7 @@ JSON_ARGUMENTS = {
     "fit": (["fit", "phong", "--reference"], ["--out", "f.json"], "--reference"),
     "render": (["render", "cornell_box", "--integrator"], [], "--integrator"),
     "validate": (["validate"], [], "BSDF"),
+    "explore": (["explore", "--reference"], [], "--reference"),
 }
 
 
@@ -217,7 +230,7 @@ def _json_argument_table():
     for command, (before, after, what) in JSON_ARGUMENTS.items():
         for name, value, words in cases:
             rows.append((f"{command}-json-{name}", [*before, value, *after], words.replace("{what}", what)))
-    for command in ("fit", "validate"):  # render reads a text not starting with { or @ as a plugin name
+    for command in ("fit", "validate", "explore"):  # render reads a text not starting with { or @ as a plugin name
         before, after, what = JSON_ARGUMENTS[command]
         rows.append((f"{command}-json-inline-number", [*before, "3", *after],
                      f"{what} must be a JSON object (a load_dict dictionary), got a number"))

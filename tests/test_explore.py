@@ -379,3 +379,21 @@ def test_import_pbrmodels_stays_light():
             "print(sorted(m for m in ('mitsuba', 'jax', 'bokeh', 'drjit') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_port_in_use_is_one_line(tmp_path, capsys, monkeypatch):
+    """A port someone listens on: exit 2, one line naming it, before anything is served or written."""
+    import socket
+
+    from pbrmodels import cli
+
+    monkeypatch.chdir(tmp_path)
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        code = cli.main(["explore", "--no-browser", "--port", str(port), "--url-file", "url"])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and err.count("\n") == 1, err
+    assert f"--port {port}: cannot listen on 127.0.0.1:{port}" in err
+    assert list(tmp_path.iterdir()) == []

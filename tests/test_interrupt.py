@@ -71,6 +71,10 @@ CASES = [
                                     *FIT_VERIFY[-3:]], "v/reference.exr", signal.SIGTERM, {}),
     ("fit-sweep-while-fitting", SWEEP, "s", signal.SIGTERM, {}),
     ("fit-sweep-on-dask-workers", [*SWEEP, "--workers", "2"], "s", signal.SIGINT, {}),
+    # the explorer's server, listening: the URL file it wrote goes again
+    ("explore-serving", ["explore", "--no-browser", "--port", "0", "--url-file", "url"], "url", signal.SIGINT, {}),
+    ("explore-serving-sigterm", ["explore", "--no-browser", "--port", "0", "--url-file", "url"], "url",
+     signal.SIGTERM, {}),
 ]
 
 
