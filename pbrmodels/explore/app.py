@@ -138,9 +138,10 @@ class ExplorerPage:
                legend_label="reference")
         p.line("model_x", "model_y", source=self.lobe, line_color=MODEL_COLOUR, line_width=2.5,
                legend_label="model")
-        p.legend.location = "top_left"
+        p.legend.orientation = "horizontal"
         p.legend.label_text_font_size = "8pt"
-        p.legend.background_fill_alpha = 0.6
+        p.legend.spacing = 6
+        p.add_layout(p.legend[0], "below")
         self.lobe_plot = p
         # ---- albedo
         a = figure(title="directional albedo ρ(θi)", frame_width=PLOT_SIZE - 60,
@@ -444,7 +445,7 @@ class ExplorerPage:
         else:
             self.value_mapper.update(low=0.0, high=high)
         self.difference_mapper.update(low=-spread, high=spread)
-        for h, title in zip(self.maps, ("model", "reference", "model − reference")):
+        for h, title in zip(self.maps, ("model", "reference")):
             h.title.text = f"{title}: " + ("log10 f·cos θo" if log else "f·cos θo")
         self.hemisphere.data = dict(model=[hm], reference=[hr], difference=[difference])
         # ---- albedo

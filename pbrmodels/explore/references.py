@@ -124,5 +124,8 @@ def _fresnel(key: str, variant: str):
 
 
 def fresnel_of(reference: dict, variant: str = "llvm_ad_rgb"):
-    """The reference's own Fresnel term (:func:`pbrmodels.fits.reference.reference_fresnel`), memoised."""
-    return _fresnel(json.dumps(reference, sort_keys=True), variant)
+    """The reference's own Fresnel term (:func:`pbrmodels.fits.reference.reference_fresnel`),
+    memoised per reference up to its roughness (a rough BSDF's Fresnel term
+    does not depend on α: moving the α slider does not look it up again)."""
+    smooth = {k: v for k, v in reference.items() if k not in ("alpha", "alpha_u", "alpha_v")}
+    return _fresnel(json.dumps(smooth, sort_keys=True), variant)

@@ -30,6 +30,8 @@ from pbrmodels.explore import references, views
 MITSUBA = threading.RLock()
 #: The variant references are evaluated and previews rendered in.
 VARIANT = "llvm_ad_rgb"
+#: The renders behind a fit's ΔE2000 (``pbrmodels fit --verify``'s spp, the preview's size).
+DELTA_E_RESOLUTION, DELTA_E_SPP = (128, 96), 64
 
 
 @dataclass
@@ -180,14 +182,17 @@ class Explorer:
         self.values = models.check_values(result["model"], fresnel, values)
         self.model, self.fresnel = result["model"], fresnel
 
-    def delta_e(self, result: dict) -> dict:
+    def delta_e(self, result: dict, resolution=DELTA_E_RESOLUTION, spp: int = DELTA_E_SPP) -> dict:
         """``pbrmodels fit --verify``'s ΔE2000 statistics of a fit result
-        (:func:`pbrmodels.fits.verify.verify`; its images go to a temporary folder, then away)."""
+        (:func:`pbrmodels.fits.verify.verify`, at the preview's size: the same
+        figure as ``--verify --verify-resolution 128 96``; its images go to a
+        temporary folder, then away)."""
         import tempfile
 
         from pbrmodels.fits.verify import verify
 
         with tempfile.TemporaryDirectory(prefix="pbrmodels-explore-") as folder, MITSUBA:
-            record = verify(result["reference"], result["bsdf"], folder, variant=VARIANT)
+            record = verify(result["reference"], result["bsdf"], folder, resolution=tuple(resolution), spp=spp,
+                            variant=VARIANT)
         record.pop("files", None)
         return record
