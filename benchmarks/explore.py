@@ -57,7 +57,8 @@ def slider_times(repeat: int) -> dict:
 
     return timing.alternate({
         "model slider (n)": move(p.sliders["n"], [120.0, 80.0, 200.0, 40.0], "n"),
-        "θi slider": move(p.theta_slider, [31.0, 47.0, 12.0, 65.0], "theta"),
+        # a new θi each time (the reference's views are kept per θi): Mitsuba evaluates it again
+        "θi slider": move(p.theta_slider, [float(a) for a in range(1, 89)], "theta"),
         "reference α slider": move(p.alpha_slider, [0.25, 0.15, 0.3, 0.1], "alpha"),
     }, repeat)
 

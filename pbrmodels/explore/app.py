@@ -13,7 +13,8 @@ The models a test or script can find by name in the Bokeh document
 ``reference_kind``, ``reference_text``, ``load_reference``, ``fit``,
 ``copy``, ``copy_text``, ``pin``, ``clear_pins``, ``scale``, ``channel``,
 ``message`` (errors and notes), ``fit_result``, and the data sources
-``lobe`` (polar curves), ``albedo``, ``hemisphere`` and ``preview``
+``lobe`` (polar curves), ``albedo``, ``hemisphere_model``, ``hemisphere_reference``,
+``hemisphere_difference`` and ``preview``
 (``spp``: samples per pixel of the frame shown).
 """
 
@@ -90,7 +91,9 @@ class ExplorerPage:
         self.albedo = ColumnDataSource(name="albedo", data=dict(theta=[], model=[], reference=[]))
         self.pin_albedo = ColumnDataSource(name="pin_albedo", data=dict(xs=[], ys=[], colour=[], label=[]))
         self.theta_mark = ColumnDataSource(data=dict(x=[e.theta_i_deg] * 2, y=[0, 1]))
-        self.hemisphere = ColumnDataSource(name="hemisphere", data=dict(model=[], reference=[], difference=[]))
+        self.hemisphere = {key: ColumnDataSource(name=f"hemisphere_{key}", data=dict(image=[]))
+                           for key in ("model", "reference", "difference")}
+        self._shown_reference = None  # (reference views, channel, scale, colour range) on the reference map
         blank = np.zeros((1, 1), np.uint32)
         self.preview = ColumnDataSource(name="preview", data=dict(model=[blank], reference=[blank], spp=[0]))
         self.preview_label = Div(text="preview: starting", name="preview_label")
@@ -166,10 +169,10 @@ class ExplorerPage:
                                    ("difference", "model − reference", self.difference_mapper)):
             h = figure(title=f"{title}: f·cos θo (equal-area)", frame_width=MAP_SIZE, frame_height=MAP_SIZE,
                        tools=tools, x_range=Range1d(-1.02, 1.02), y_range=Range1d(-1.02, 1.02),
-                       name=f"hemisphere_{key}")
+                       name=f"map_{key}")
             h.axis.visible = False
             h.grid.visible = False
-            h.image(image=key, source=self.hemisphere, x=-1, y=-1, dw=2, dh=2, color_mapper=mapper)
+            h.image(image="image", source=self.hemisphere[key], x=-1, y=-1, dw=2, dh=2, color_mapper=mapper)
             h.circle(x=0, y=0, radius=1.0, fill_color=None, line_color="#888888")
             h.add_layout(ColorBar(color_mapper=mapper, width=8, label_standoff=4,
                                   major_label_text_font_size="7pt"), "right")
@@ -431,9 +434,9 @@ class ExplorerPage:
         else:
             rings = [0.25, 0.5, 0.75, 1.0]
             labels = [f"{top * f:.3g}" for f in rings]
-        self.rings.data = dict(r=rings, label=labels, label_x=[0.0] * len(rings), label_y=[q + 0.01 for q in rings])
+        _set(self.rings, dict(r=rings, label=labels, label_x=[0.0] * len(rings), label_y=[q + 0.01 for q in rings]))
         t = np.radians(e.theta_i_deg)
-        self.incident.data = dict(x=[0.0, float(np.sin(t))], y=[0.0, float(np.cos(t))])
+        _set(self.incident, dict(x=[0.0, float(np.sin(t))], y=[0.0, float(np.cos(t))]))
         # ---- hemispheres
         hm, hr = views.channel(m.hemisphere, ch), views.channel(r.hemisphere, ch)
         high = float(np.nanmax([np.nanmax(hm), np.nanmax(hr), 1e-12]))
@@ -447,7 +450,14 @@ class ExplorerPage:
         self.difference_mapper.update(low=-spread, high=spread)
         for h, title in zip(self.maps, ("model", "reference")):
             h.title.text = f"{title}: " + ("log10 f·cos θo" if log else "f·cos θo")
-        self.hemisphere.data = dict(model=[hm], reference=[hr], difference=[difference])
+        # float32 halves what each slider event sends; the reference's map only when it changed
+        self.hemisphere["model"].data = dict(image=[hm.astype(np.float32)])
+        self.hemisphere["difference"].data = dict(image=[difference.astype(np.float32)])
+        shown = (r, ch, log)
+        if self._shown_reference is None or shown[0] is not self._shown_reference[0] or \
+                shown[1:] != self._shown_reference[1:]:
+            self.hemisphere["reference"].data = dict(image=[hr.astype(np.float32)])
+            self._shown_reference = shown
         # ---- albedo
         if m.albedo is not None:
             self.albedo.data = dict(theta=list(views.ALBEDO_ANGLES), model=views.channel(m.albedo, ch),
@@ -457,7 +467,7 @@ class ExplorerPage:
                                         colour=[p["colour"] for p in self.pins],
                                         label=[p["label"] for p in self.pins])
             top_albedo = max(1.0, float(np.max(views.channel(m.albedo, ch))) * 1.05)
-            self.theta_mark.data = dict(x=[e.theta_i_deg] * 2, y=[0.0, top_albedo])
+            _set(self.theta_mark, dict(x=[e.theta_i_deg] * 2, y=[0.0, top_albedo]))
 
     # ------------------------------------------------------------------ preview
 
@@ -483,6 +493,12 @@ class ExplorerPage:
                 self.preview_label.text = f"<span style='color:#b00020'>preview: {html.escape(message)}</span>"
 
         self.doc.add_next_tick_callback(show)
+
+
+def _set(source, data: dict) -> None:
+    """Replace a small data source's data only when it changed (nothing sent otherwise)."""
+    if any(list(source.data.get(k, [])) != list(v) for k, v in data.items()):
+        source.data = data
 
 
 def make_document(doc, **start) -> ExplorerPage:

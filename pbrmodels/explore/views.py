@@ -114,6 +114,7 @@ class Probe:
         return np.linspace(-90.0, 90.0, LOBE_POINTS)
 
 
+@functools.lru_cache(maxsize=8)
 def probe(theta_i_deg: float, *, albedo: bool = True) -> Probe:
     """The direction pairs of :class:`Views` at ``theta_i_deg`` (the albedo
     part, which does not depend on θi, only when ``albedo``)."""
@@ -157,8 +158,8 @@ def views_of(f: np.ndarray, p: Probe) -> Views:
     albedo = None
     if p.albedo.stop > p.albedo.start:
         _, _, weight, index = albedo_directions()
-        albedo = np.zeros((len(ALBEDO_ANGLES), 3))
-        np.add.at(albedo, index, value[p.albedo] * weight[:, None])
+        starts = np.flatnonzero(np.r_[True, index[1:] != index[:-1]])  # each angle's pairs are contiguous
+        albedo = np.add.reduceat(value[p.albedo] * weight[:, None], starts, axis=0)
     return Views(p.theta_i_deg, p.theta_o_deg, value[p.lobe], image, albedo)
 
 
