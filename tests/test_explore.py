@@ -397,3 +397,47 @@ def test_port_in_use_is_one_line(tmp_path, capsys, monkeypatch):
     assert code == 2 and out == "" and err.count("\n") == 1, err
     assert f"--port {port}: cannot listen on 127.0.0.1:{port}" in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_host_opens_wider_with_a_warning(tmp_path):
+    """--host 0.0.0.0 listens on every interface and says so on standard error; standard output stays empty."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    process = subprocess.Popen([sys.executable, "-m", "pbrmodels.cli", "explore", "--no-browser", "--host", "0.0.0.0",
+                                "--port", "0", "--url-file", "url"], cwd=tmp_path, text=True,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while not (tmp_path / "url").exists() and process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        url = (tmp_path / "url").read_text().strip()
+    finally:
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=30)
+    assert url.startswith("http://127.0.0.1:")
+    assert "warning: listening on 0.0.0.0: anyone who can reach port" in err
+    assert out == "" and process.returncode == 130 and not (tmp_path / "url").exists()
+
+
+def test_paused_preview_renders_nothing_until_resumed():
+    import threading
+    import time
+
+    from pbrmodels.explore.preview import ProgressivePreview
+    from pbrmodels.explore.session import MITSUBA
+
+    frames, first = [], threading.Event()
+    preview = ProgressivePreview(lambda job, m, r, spp: (frames.append(spp), first.set()), lambda *a: None, MITSUBA,
+                                 resolution=(16, 12), pass_spp=(1, 1, 1, 1))
+    try:
+        preview.pause()
+        preview.show({"type": "diffuse"}, references.PRESETS["rough copper"])
+        time.sleep(1.0)
+        assert frames == []
+        preview.resume()
+        assert first.wait(60)
+    finally:
+        preview.stop()

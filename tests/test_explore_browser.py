@@ -40,7 +40,7 @@ def server(tmp_path_factory):
         [sys.executable, "-m", "pbrmodels.cli", "explore", "--no-browser", "--port", "0", "--url-file",
          str(url_file), "--model", "blinnphong", "--reference", json.dumps(REFERENCE)],
         cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"})
     deadline = time.monotonic() + START_LIMIT_S
     while not url_file.exists():
         if process.poll() is not None or time.monotonic() > deadline:
@@ -49,7 +49,12 @@ def server(tmp_path_factory):
         time.sleep(0.1)
     yield {"url": url_file.read_text().strip(), "process": process, "folder": folder}
     process.send_signal(2)
-    out, err = process.communicate(timeout=30)
+    try:
+        out, err = process.communicate(timeout=30)
+    except subprocess.TimeoutExpired:  # a hung server: its threads' stacks (faulthandler) into the failure
+        process.send_signal(6)
+        out, err = process.communicate(timeout=30)
+        raise AssertionError(f"the server did not stop within 30 s of SIGINT:\n{err}") from None
     assert process.returncode == 130, err
     assert out == "" and not url_file.exists() and "Traceback" not in err, err
 

@@ -336,12 +336,15 @@ class ExplorerPage:
             self.doc.add_next_tick_callback(lambda: self._fit_failed(message))
             return
         self.doc.add_next_tick_callback(lambda: self._guard(self._fit_done, result))
+        self.preview_thread.pause()  # the ΔE2000 renders first, the preview's passes after them
         try:
             delta_e = self.explorer.delta_e(result)
         except Exception as error:  # noqa: BLE001
             text = user_message(error) or f"{type(error).__name__}: {error}"
             self.doc.add_next_tick_callback(lambda: self._show_delta_e(None, text))
             return
+        finally:
+            self.preview_thread.resume()
         self.doc.add_next_tick_callback(lambda: self._show_delta_e(delta_e, ""))
 
     def _fit_failed(self, message: str) -> None:

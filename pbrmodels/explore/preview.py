@@ -12,12 +12,14 @@ go to ``on_frame``. A newer job stops the old one between passes.
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 
-#: Preview size (width, height) and the spp of its passes (256 in all).
+#: Preview size (width, height) and the spp of its passes (256 in all): a frame at once, then
+#: passes of at most 16 spp, so that no pass holds Mitsuba long while the page waits for it.
 RESOLUTION = (128, 96)
-PASS_SPP = (1, 1, 2, 4, 8, 16, 32, 64, 128)
+PASS_SPP = (1, 1, 2, 4, 8) + (16,) * 15
 
 
 class ProgressivePreview:
@@ -42,6 +44,8 @@ class ProgressivePreview:
         self._materials = None
         self._wake = threading.Condition()
         self._stopped = False
+        self._go = threading.Event()  # cleared while paused
+        self._go.set()
         self._thread = threading.Thread(target=self._run, name="pbrmodels explore preview", daemon=True)
         self._thread.start()
 
@@ -57,6 +61,14 @@ class ProgressivePreview:
         with self._wake:
             self._stopped = True
             self._wake.notify()
+        self._go.set()
+
+    def pause(self) -> None:
+        """Render no further pass until :meth:`resume` (the lock is then free for a fit's renders)."""
+        self._go.clear()
+
+    def resume(self) -> None:
+        self._go.set()
 
     # ------------------------------------------------------------------ the thread
 
@@ -100,12 +112,14 @@ class ProgressivePreview:
                     raise UserError(f"preview of the {name}: {mitsuba_message(error)}") from None
         sums = {name: PassSums() for name in scenes}
         for index, spp in enumerate(self.pass_spp):
+            self._go.wait()
             if not self._current(job):
                 return
             with self.lock:
                 for name, scene in scenes.items():
                     image, _ = render_scene(scene, spp=spp, seed=index)
                     sums[name].add(image[..., :3], spp)
+            time.sleep(0.002)  # let a waiting page event take the lock before the next pass
             if not self._current(job):
                 return
             self.on_frame(job, sums["model"].mean.astype(np.float32), sums["reference"].mean.astype(np.float32),
