@@ -77,8 +77,14 @@ def run(args) -> int:
         atomic.write_text(url_file, url + "\n")
     print(f"pbrmodels explore: serving on {url} (Ctrl-C stops it)", file=sys.stderr, flush=True)
     if not args.no_browser:
+        import os
         import webbrowser
 
-        server.io_loop.add_callback(lambda: webbrowser.open(url))
+        if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            # no graphical session: a text-mode browser would take over this terminal
+            print("pbrmodels explore: no display to open a browser on; open the URL above in one",
+                  file=sys.stderr, flush=True)
+        else:
+            server.io_loop.add_callback(lambda: webbrowser.open(url))
     server.io_loop.start()
     return 0
