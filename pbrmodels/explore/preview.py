@@ -11,8 +11,10 @@ go to ``on_frame``. A newer job stops the old one between passes.
 
 from __future__ import annotations
 
+import atexit
 import threading
 import time
+import weakref
 
 import numpy as np
 
@@ -20,6 +22,11 @@ import numpy as np
 #: passes of at most 16 spp, so that no pass holds Mitsuba long while the page waits for it.
 RESOLUTION = (128, 96)
 PASS_SPP = (1, 1, 2, 4, 8) + (16,) * 15
+
+
+#: Every preview thread of the process, stopped and joined at exit (a render still running
+#: in a daemon thread while Python shuts down would crash it).
+_PREVIEWS: "weakref.WeakSet[ProgressivePreview]"
 
 
 class ProgressivePreview:
@@ -48,6 +55,7 @@ class ProgressivePreview:
         self._go.set()
         self._thread = threading.Thread(target=self._run, name="pbrmodels explore preview", daemon=True)
         self._thread.start()
+        _PREVIEWS.add(self)
 
     def show(self, model_bsdf: dict, reference_bsdf: dict) -> int:
         """Start rendering these two ``load_dict`` dictionaries; returns the job number."""
@@ -124,6 +132,20 @@ class ProgressivePreview:
                 return
             self.on_frame(job, sums["model"].mean.astype(np.float32), sums["reference"].mean.astype(np.float32),
                           sums["model"].spp)
+
+
+_PREVIEWS = weakref.WeakSet()
+
+
+@atexit.register
+def _stop_all(timeout: float = 10.0) -> None:
+    """Stop every preview and wait (up to ``timeout`` seconds in all) for its pass to end."""
+    previews = list(_PREVIEWS)
+    for preview in previews:
+        preview.stop()
+    deadline = time.monotonic() + timeout
+    for preview in previews:
+        preview._thread.join(max(0.0, deadline - time.monotonic()))
 
 
 def to_rgba(image: np.ndarray) -> np.ndarray:
