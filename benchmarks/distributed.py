@@ -10,8 +10,8 @@ rounds (the load of a shared machine drifts):
 
 * in-process (one process, Dr.Jit on every core) against one local Dask
   worker (the same cores): the ratio of wall times, target at most 1.15;
-* two workers × one Dr.Jit thread against one process × two threads (on a
-  2-core machine, the in-process run);
+* two workers × cores/2 Dr.Jit threads (at least two: one deadlocks on EXR
+  files) against one process on every core;
 * the per-pass time, the per-task overhead of Dask (no-op tasks through
   :meth:`pbrmodels.distributed.DaskExecutor.map`, and render time minus
   in-process time per pass), and the clusters' start-up time.
@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     import drjit as dr
 
     import pbrmodels
-    from pbrmodels.distributed import DaskExecutor
+    from pbrmodels.distributed import DaskExecutor, drjit_threads
     from pbrmodels.scene_library import DATA_SCENES
 
     pbrmodels.set_variant("llvm_ad_rgb")
@@ -92,7 +92,7 @@ def main(argv=None) -> int:
     # three configurations alternate, round after round: on a shared machine the load drifts.
     clusters, startup = {}, {}
     try:
-        for workers, threads in ((1, cores), (2, 1)):
+        for workers, threads in ((1, cores), (2, drjit_threads(cores // 2))):
             start = time.perf_counter()
             clusters[workers] = DaskExecutor.local(workers, threads=threads)
             startup[workers] = time.perf_counter() - start
@@ -118,7 +118,7 @@ def main(argv=None) -> int:
         f"{k if k == 'here' else str(k) + ' worker'}: " + " ".join(f"{t:.2f}" for t in v) for k, v in times.items()) + ")")
     print(f"in-process, 1 process × {cores} Dr.Jit threads: {t_here:7.2f} s  ({per_pass * 1e3:.0f} ms per pass)")
     print(f"1 local Dask worker × {cores} Dr.Jit threads:  {t_one:7.2f} s  ratio {t_one / t_here:.3f} (target ≤ 1.15)")
-    print(f"2 Dask workers × 1 Dr.Jit thread:        {t_two:7.2f} s  ratio {t_two / t_here:.3f} "
+    print(f"2 Dask workers × {drjit_threads(cores // 2)} Dr.Jit threads:       {t_two:7.2f} s  ratio {t_two / t_here:.3f} "
           f"against 1 process × {cores} threads")
     print(f"per-task overhead: no-op task {noop * 1e3:.1f} ms (one at a time, in order); a render pass on "
           f"1 worker − in-process {overhead * 1e3:+.1f} ms per pass")

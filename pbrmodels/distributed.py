@@ -7,7 +7,10 @@ cluster is asked for. :func:`executor` opens one of
   here, one after another; no cluster starts, nothing changes;
 * a :class:`DaskExecutor` on a ``distributed.LocalCluster`` of ``workers``
   worker *processes* (``--workers N``), one Dask thread each, the Dr.Jit
-  thread pool of each sized to its share of this machine's cores;
+  thread pool of each sized to its share of this machine's cores, and never
+  below :data:`MIN_DRJIT_THREADS` (with one Dr.Jit thread, reading an
+  OpenEXR file, and so loading any scene with an EXR texture or envmap,
+  deadlocks);
 * a :class:`DaskExecutor` on ``distributed.Client(address)`` (``--scheduler
   ADDRESS``), an existing cluster started with ``dask scheduler`` and
   ``dask worker ADDRESS`` in the same Python environment.
@@ -45,6 +48,10 @@ AHEAD_PER_THREAD = 2
 
 #: Environment variable that sizes a worker's Dr.Jit thread pool (set on LocalCluster workers).
 THREADS_ENV = "PBRMODELS_DRJIT_THREADS"
+
+#: The smallest Dr.Jit thread pool a worker gets: with one thread, Mitsuba 3.9.1 deadlocks
+#: reading any OpenEXR file (measured); two threads work.
+MIN_DRJIT_THREADS = 2
 
 _ADDRESS = re.compile(r"^(?:(?:tcp|tls|inproc|ucx|ws|wss)://)?[\w.\-\[\]:]+(?::\d+)?$")
 
@@ -111,12 +118,13 @@ class DaskExecutor:
     @classmethod
     def local(cls, workers: int, *, retries: int = RETRIES, threads: int | None = None) -> "DaskExecutor":
         """A ``LocalCluster`` of ``workers`` processes with one Dask thread each
-        and a Dr.Jit pool of ``threads`` (default: cores // workers, at least 1)."""
+        and a Dr.Jit pool of ``threads`` (default: cores // workers), at least
+        :data:`MIN_DRJIT_THREADS`."""
         import logging
 
         from distributed import Client, LocalCluster
 
-        threads = threads or max(1, (os.cpu_count() or 1) // workers)
+        threads = drjit_threads(threads or (os.cpu_count() or 1) // workers)
         _quiet()
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=logging.CRITICAL,
@@ -205,7 +213,8 @@ _threads_set = False
 
 def run_task(fn: Callable, item):
     """Run one task on a worker: first size Dr.Jit's thread pool to the
-    worker's share of the cores (:data:`THREADS_ENV`), once per process."""
+    worker's share of the cores (:data:`THREADS_ENV`, at least
+    :data:`MIN_DRJIT_THREADS`), once per process."""
     global _threads_set
     if not _threads_set:
         _threads_set = True
@@ -213,5 +222,16 @@ def run_task(fn: Callable, item):
         if threads:
             import drjit as dr
 
-            dr.set_thread_count(int(threads))
+            dr.set_thread_count(drjit_threads(int(threads)))
     return fn(item)
+
+
+def drjit_threads(threads: int) -> int:
+    """``threads``, raised to :data:`MIN_DRJIT_THREADS`: the Dr.Jit pool size a worker may have.
+
+    Examples
+    --------
+    >>> drjit_threads(1), drjit_threads(8)
+    (2, 8)
+    """
+    return max(MIN_DRJIT_THREADS, int(threads))

@@ -14,7 +14,15 @@ JIT variants accumulate samples into the film with atomic float additions;
 a wider filter (``gaussian``, the default) splats a sample into
 neighbouring pixels, which other threads write too, so the order of the
 additions, and the last bits of a pixel, vary from run to run. The scenes
-in ``data/scenes`` therefore use ``box``.
+in ``data/scenes`` therefore use ``box``. Loading is made reproducible too:
+Mitsuba computes the vertex normals of a mesh stored without them with
+parallel atomic additions, whose order, and so the normals' last bits,
+vary from load to load on large meshes (measured: 4 different results in 4
+processes for a 318 k-triangle PLY on 2 threads). Every scene loaded here
+gets those normals recomputed in a fixed order
+(:func:`reproducible_vertex_normals`), so every process that loads it
+renders the same pixels. Dr.Jit keeps its thread pool throughout: with one
+thread, reading an OpenEXR file deadlocks.
 
 Renders in passes: :func:`render_converged` renders a plan of passes
 (:mod:`pbrmodels.convergence`: independent seeds, at most
@@ -54,7 +62,7 @@ from pbrmodels.progress import ProgressBar
 PASS_SAMPLES = 1 << 22
 
 __all__ = ["render_scene", "render_converged", "Converged", "PassRenderer", "SceneRecipe", "load_scene", "load_integrator",
-           "split_layers", "channel_names", "mitsuba_message", "pass_seed"]
+           "split_layers", "channel_names", "mitsuba_message", "pass_seed", "reproducible_vertex_normals"]
 
 _LOCATION = re.compile(r"\[[\w.]+:\d+\]\s*")
 
@@ -119,9 +127,63 @@ def load_scene(path: str | os.PathLike, parameters: dict | None = None):
         raise UserError(f"no such scene file: {str(path)!r}")
     params = {str(k): str(v) for k, v in (parameters or {}).items()}
     try:
-        return mi.load_file(str(path), **params)
+        scene = mi.load_file(str(path), **params)
     except Exception as error:  # noqa: BLE001 - Mitsuba raises RuntimeError with parser details
         raise UserError(f"cannot load scene {str(path)!r}: {mitsuba_message(error)}") from None
+    reproducible_vertex_normals(scene)
+    return scene
+
+
+#: Largest difference between Mitsuba's vertex normals and :func:`reproducible_vertex_normals`'
+#: for them to count as computed by Mitsuba (its own results differ by ~2e-7 from load to load).
+NORMALS_TOLERANCE = 1e-5
+
+
+def reproducible_vertex_normals(scene) -> int:
+    """Replace the vertex normals Mitsuba computed for ``scene``'s meshes
+    with the same normals summed in a fixed order; returns how many meshes
+    changed.
+
+    Mitsuba computes the normals of a mesh stored without them (a PLY or OBJ
+    without normals, a ``serialized`` shape without them) by the angle
+    weighting of Thürmer & Wüthrich (1998), summed over the triangles with
+    atomic additions from several threads: their last bits differ from load
+    to load. :func:`pbrmodels.normals.vertex_normals` (``"angle"``, the same
+    weighting, in a fixed order) gives the same normals to about 1e-7,
+    always bit for bit the same. A mesh whose loaded normals agree with it
+    within :data:`NORMALS_TOLERANCE` gets it; normals stored in the file
+    differ from it by more and are kept (and a file's normals that happen to
+    agree become the reproducible ones, a change below 1e-5). Meshes inside
+    shape groups are covered (every mesh :func:`mitsuba.traverse` reaches).
+    """
+    import mitsuba as mi
+
+    from pbrmodels.normals import vertex_normals
+
+    if not mi.variant() or mi.variant().startswith("scalar"):
+        return 0  # a scalar variant computes them in one sequential loop
+    params = mi.traverse(scene)
+    suffix = "vertex_normals"
+    changed = []
+    for key in [k for k in params.keys() if k.endswith(suffix)]:
+        prefix = key[: -len(suffix)]
+        loaded = np.array(params[key], dtype=np.float32)
+        if loaded.size == 0 or prefix + "vertex_positions" not in params or prefix + "faces" not in params:
+            continue  # face normals: nothing stored per vertex
+        positions = np.array(params[prefix + "vertex_positions"], dtype=np.float32).reshape(-1, 3)
+        faces = np.array(params[prefix + "faces"], dtype=np.int64).reshape(-1, 3)
+        if len(faces) == 0 or loaded.size != positions.size:
+            continue
+        fixed = vertex_normals(positions, faces, "angle").astype(np.float32).ravel()
+        finite = np.isfinite(loaded)
+        fixed = np.where(finite, fixed, loaded)  # Mitsuba's NaN at a vertex whose normals cancel stays
+        difference = np.abs(fixed[finite] - loaded[finite])
+        if difference.max(initial=0.0) <= NORMALS_TOLERANCE and not np.array_equal(fixed[finite], loaded[finite]):
+            params[key] = mi.Float(fixed)
+            changed.append(key)
+    if changed:
+        params.update()
+    return len(changed)
 
 
 def load_integrator(spec):
@@ -231,35 +293,16 @@ def _prepare(scene, variant, integrator, parameters):
     _use_variant(variant)
     if isinstance(scene, SceneRecipe):
         scene = scene.build()
-    with _one_thread():
-        if isinstance(scene, dict):
-            try:
-                scene = mi.load_dict(scene)
-            except Exception as error:  # noqa: BLE001
-                raise UserError(f"cannot load scene: {mitsuba_message(error)}") from None
-        elif isinstance(scene, (str, os.PathLike)):
-            scene = load_scene(scene, parameters)
+    if isinstance(scene, dict):
+        try:
+            scene = mi.load_dict(scene)
+        except Exception as error:  # noqa: BLE001
+            raise UserError(f"cannot load scene: {mitsuba_message(error)}") from None
+        reproducible_vertex_normals(scene)
+    elif isinstance(scene, (str, os.PathLike)):
+        scene = load_scene(scene, parameters)
     integrator = load_integrator(integrator) if integrator is not None else scene.integrator()
     return scene, integrator
-
-
-class _one_thread:
-    """Dr.Jit on one thread while a scene loads. Mitsuba recomputes the vertex
-    normals of a mesh stored without them (``terrain.ply``) with parallel
-    atomic additions, whose order, and so the normals' last bits, would vary
-    from load to load with more threads: every load is then the same, and
-    so are the pixels of every process that loads the scene."""
-
-    def __enter__(self):
-        import drjit as dr
-
-        self.threads = dr.thread_count()
-        dr.set_thread_count(1)
-
-    def __exit__(self, *exc):
-        import drjit as dr
-
-        dr.set_thread_count(self.threads)
 
 
 def _metadata(scene, integrator, array, **fields) -> dict:

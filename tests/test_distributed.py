@@ -1,5 +1,5 @@
 """Distribution on Dask (pbrmodels.distributed): one LocalCluster of two
-worker processes × one thread for the whole session; a distributed render
+worker processes × two Dr.Jit threads for the whole session; a distributed render
 equals the in-process one pixel for pixel, a sweep's table is the same,
 a worker killed mid-run costs only its tasks, scene files reach the workers
 as bytes, and an unreachable scheduler fails in one line."""
@@ -29,7 +29,7 @@ TINY = {"resx": 24, "resy": 16}
 
 @pytest.fixture(scope="session")
 def cluster():
-    """Two worker processes, one Dask thread and one Dr.Jit thread each."""
+    """Two worker processes, one Dask thread and two Dr.Jit threads each (asked for one: never fewer than two)."""
     ex = DaskExecutor.local(2, threads=1)
     yield ex
     ex.close()
@@ -50,6 +50,16 @@ def test01_results_come_in_order(cluster):
     assert list(InProcess().map(abs, [-3, 2, -1])) == [3, 2, 1]
     assert list(cluster.map(abs, range(-9, 0))) == list(range(9, 0, -1))
     assert cluster.slots == 2
+
+
+def test01a_workers_never_run_dr_jit_on_one_thread(cluster):
+    # One Dr.Jit thread deadlocks on reading an EXR file: asked for one, a worker gets two.
+    def threads(_):
+        import drjit as dr
+
+        return dr.thread_count()
+
+    assert min(cluster.map(threads, range(4))) >= 2
 
 
 def test01b_a_task_error_reaches_the_caller(cluster):
