@@ -208,25 +208,53 @@ def load_integrator(spec):
 
 
 def channel_names(integrator, channels: int) -> list[str]:
-    """Names of the channels ``mi.render`` returns for ``integrator``:
-    R, G, B, then its AOVs (an ``aov`` integrator's ``albedo.R`` ...;
-    the nested integrator's own ``integrator.*`` entries are not in the tensor)."""
-    names = ["R", "G", "B"][: min(3, channels)]
-    names += [n for n in integrator.aov_names() if not n.startswith("integrator.")]
-    if len(names) != channels:
-        names = [f"C{i}" for i in range(channels)]
-    return names
+    """Names of the ``channels`` channels ``mi.render`` returns for ``integrator``.
+
+    A plain integrator gives R, G, B (then its AOVs, if it has any). Mitsuba's
+    ``aov`` integrator lists a nested integrator's image as four AOVs
+    ``<id>.R, <id>.G, <id>.B, <id>.A`` (``integrator.*`` when the nested
+    integrator has no id); in the render they are the R, G, B channels and
+    the alpha is dropped. Without a nested integrator an ``aov`` render has
+    no colour channels at all, only its AOVs (``dd.y.T``, ``nn.X`` ...).
+    Where the channel count does not match these rules (an ``aov`` integrator
+    nested in another), the first three are R, G, B and the others
+    ``aov.C3``, ``aov.C4`` ....
+
+    Examples
+    --------
+    >>> class Aov:
+    ...     def aov_names(self): return ["img.R", "img.G", "img.B", "img.A", "dd.y.T"]
+    >>> channel_names(Aov(), 4)
+    ['R', 'G', 'B', 'dd.y.T']
+    """
+    aovs = list(integrator.aov_names()) if integrator is not None else []
+    images = {n[:-2] for n in aovs if n.endswith(".A") and all(f"{n[:-2]}.{c}" in aovs for c in "RGB")}
+    names = [n for n in aovs if n.rpartition(".")[0] not in images]
+    aov_integrator = getattr(integrator, "class_name", lambda: "")() == "AOVIntegrator"
+    if images or not aov_integrator:
+        names = ["R", "G", "B"] + names
+    if len(names) == channels:
+        return names
+    return ["R", "G", "B"][:channels] + [f"aov.C{i}" for i in range(3, channels)]
 
 
 def split_layers(image: np.ndarray, names: list[str]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """(RGB image, {layer: (H, W, C)}) from a render's channels named
-    ``R, G, B, layer.channel, ...``."""
+    """(image, {layer: (H, W, C)}) from a render's channels named
+    ``R, G, B, layer.channel, ...`` (:func:`channel_names`).
+
+    The image is the R, G, B channels; a render without them (an ``aov``
+    integrator with no nested integrator) shows its first layer instead
+    (which stays a layer too)."""
     rgb = [i for i, n in enumerate(names) if n in ("R", "G", "B")]
     layers: dict[str, list[int]] = {}
     for i, n in enumerate(names):
         if "." in n:
-            layers.setdefault(n.split(".", 1)[0], []).append(i)
-    return image[..., rgb], {name: image[..., idx] for name, idx in layers.items()}
+            layers.setdefault(n.rpartition(".")[0], []).append(i)
+    layers_out = {name: image[..., idx] for name, idx in layers.items()}
+    if rgb:
+        return image[..., rgb], layers_out
+    first = next(iter(layers_out.values()), image[..., :1])
+    return (first if first.shape[-1] in (1, 3) else first[..., :1]), layers_out
 
 
 def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None = None,

@@ -133,3 +133,39 @@ def test08_interrupted_render_leaves_nothing(tmp_path, capsys, monkeypatch):
     code, _, err = run(capsys, "cornell_box", "--out", tmp_path / "x.exr")
     assert code == 130 and "interrupted" in err
     assert [p for p in tmp_path.rglob("*") if p.is_file()] == []
+
+
+# ---------------------------------------------------------------- test09: Mitsuba's aov integrator in the scene
+
+AOV_SCENE = """<scene version="3.0.0">
+    {integrator}
+    <sensor type="perspective">
+        <transform name="to_world"><lookat origin="0,1,5" target="0,0.5,0" up="0,1,0"/></transform>
+        <sampler type="independent"><integer name="sample_count" value="4"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/>
+            <rfilter type="box"/></film>
+    </sensor>
+    <emitter type="constant"/>
+    <shape type="sphere"><point name="center" x="0" y="0.5" z="0"/><float name="radius" value="0.8"/></shape>
+</scene>
+"""
+
+
+@pytest.mark.parametrize("nested", ['<integrator type="path" name="img"/>', "<integrator type='direct'/>", ""])
+def test09_scene_with_the_aov_integrator(tmp_path, capsys, nested, llvm):
+    # The image is the nested integrator's R, G, B (without one, the first AOV); the AOVs are EXR layers.
+    integrator = f'<integrator type="aov"><string name="aovs" value="dd.y:depth,nn:sh_normal"/>{nested}</integrator>'
+    scene = _write(tmp_path, "aov.xml", AOV_SCENE.format(integrator=integrator))
+    code, text, err = run(capsys, scene, "--out", tmp_path / "aov.exr")
+    assert code == 0, err
+    image, layers, meta = read_exr(tmp_path / "aov.exr")
+    assert {"dd.y", "nn"} <= set(layers) and layers["nn"].shape == (12, 16, 3) and layers["dd.y"].shape == (12, 16, 1)
+    assert meta["channels"][-4:] == ["dd.y.T", "nn.X", "nn.Y", "nn.Z"]
+    depth = layers["dd.y"][..., 0]
+    assert 3.5 < depth[6, 8] < 4.5 and depth[0, 0] == 0  # the sphere's front at about 4.2; the sky has none
+    if nested:
+        assert image.shape == (12, 16, 3) and meta["channels"][:3] == ["R", "G", "B"]
+        assert 0.2 < image[0, 0].mean() < 1.5  # the constant sky of radiance 1 behind (to noise)
+    else:
+        assert image.shape == (12, 16, 1) and np.array_equal(image, layers["dd.y"])
+    assert (tmp_path / "aov.png").is_file()
