@@ -6,7 +6,11 @@ filename=...>`` elements (recursively) and every parameter named
 environment maps, spectra), substituting ``$name`` parameters from the
 given values and the files' ``<default>`` elements, and returns a
 :class:`SceneFiles`: the files' bytes under their paths relative to their
-common folder, and a SHA-256 digest of it all. A distributed render ships
+common folder, the search folders the scene declares with ``<path
+value=...>`` (relative to that common folder too), and a SHA-256 digest of
+it all. Files are found as Mitsuba's file resolver finds them: beside the
+referencing file, in the declared ``<path>`` folders (the last declared
+first), beside the top scene. A distributed render ships
 that object inside each task; the worker writes it once into a folder named
 by the digest under its temporary directory (:meth:`SceneFiles.materialize`)
 and loads the XML from there. The folder structure is kept, so relative
@@ -36,6 +40,7 @@ class SceneFiles:
     scene: str
     files: dict = field(hash=False, compare=False)
     digest: str = ""
+    folders: tuple = ()
 
     def materialize(self, root: str | os.PathLike | None = None) -> Path:
         """Write the files under ``root/<digest>/`` (default: the temporary
@@ -43,6 +48,8 @@ class SceneFiles:
         folder = Path(root or Path(tempfile.gettempdir()) / "pbrmodels-scenes") / self.digest
         done = folder / ".complete"
         if not done.exists():
+            for name in self.folders:  # a <path> folder must exist, even one the scene takes nothing from
+                (folder / name).mkdir(parents=True, exist_ok=True)
             for name, data in self.files.items():
                 path = folder / name
                 path.parent.mkdir(parents=True, exist_ok=True)
@@ -61,16 +68,23 @@ def scene_files(path: str | os.PathLike, parameters: dict | None = None) -> Scen
     if not top.is_file():
         raise UserError(f"no such scene file: {str(path)!r}")
     found: dict[Path, bytes] = {}
-    _collect(top, top.parent, {str(k): str(v) for k, v in (parameters or {}).items()}, found)
-    root = Path(os.path.commonpath([str(p.parent) for p in found]))
+    folders: list[Path] = []
+    _collect(top, top.parent, {str(k): str(v) for k, v in (parameters or {}).items()}, found, folders)
+    root = Path(os.path.commonpath([str(p.parent) for p in found] + [str(f) for f in folders]))
     files = {p.relative_to(root).as_posix(): data for p, data in sorted(found.items())}
+    declared = tuple(sorted({f.relative_to(root).as_posix() for f in folders}))
     digest = hashlib.sha256()
     for name, data in files.items():
         digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
-    return SceneFiles(scene=top.relative_to(root).as_posix(), files=files, digest=digest.hexdigest()[:32])
+    for name in declared:
+        digest.update(b"path\0" + name.encode() + b"\0")
+    return SceneFiles(scene=top.relative_to(root).as_posix(), files=files, digest=digest.hexdigest()[:32],
+                      folders=declared)
 
 
-def _collect(xml: Path, top_dir: Path, parameters: dict, found: dict) -> None:
+def _collect(xml: Path, top_dir: Path, parameters: dict, found: dict, folders: list) -> None:
+    """Add ``xml`` and what it references to ``found``, its ``<path>`` folders to ``folders``
+    (in document order: Mitsuba's parser prepends each to the resolver as it reads it)."""
     if xml in found:
         return
     data = xml.read_bytes()
@@ -81,7 +95,17 @@ def _collect(xml: Path, top_dir: Path, parameters: dict, found: dict) -> None:
         return  # Mitsuba reports the syntax error when the scene is loaded
     values = {d.get("name"): d.get("value", "") for d in tree.iter("default")}
     values.update(parameters)
+
+    def substituted(text: str) -> str:
+        return _PARAMETER.sub(lambda m: values.get(m.group(1), m.group(0)), text)
+
     for element in tree.iter():
+        if element.tag == "path" and element.get("value"):
+            folder = Path(substituted(element.get("value")))
+            folder = (folder if folder.is_absolute() else xml.parent / folder).resolve()
+            if folder.is_dir() and folder not in folders:
+                folders.append(folder)  # a missing one: the worker reports it as Mitsuba would here
+            continue
         if element.tag == "include":
             name = element.get("filename")
         elif element.get("name") == "filename":
@@ -90,21 +114,23 @@ def _collect(xml: Path, top_dir: Path, parameters: dict, found: dict) -> None:
             continue
         if not name:
             continue
-        name = _PARAMETER.sub(lambda m: values.get(m.group(1), m.group(0)), name)
-        target = _resolve(name, xml.parent, top_dir)
+        target = _resolve(substituted(name), xml.parent, top_dir, folders)
         if target is None:
             continue
         if element.tag == "include" or target.suffix.lower() == ".xml":
-            _collect(target, top_dir, parameters, found)
+            _collect(target, top_dir, parameters, found, folders)
         elif target not in found:
             found[target] = target.read_bytes()
 
 
-def _resolve(name: str, here: Path, top_dir: Path) -> Path | None:
+def _resolve(name: str, here: Path, top_dir: Path, folders: list | tuple = ()) -> Path | None:
     """Where Mitsuba's file resolver would find ``name``: as given if
-    absolute, else beside the referencing file, else beside the top scene."""
+    absolute, else beside the referencing file, in the ``<path>`` folders
+    declared so far (the last one first), beside the top scene."""
     candidate = Path(name)
-    for path in ([candidate] if candidate.is_absolute() else [here / candidate, top_dir / candidate]):
+    places = [candidate] if candidate.is_absolute() else \
+        [here / candidate, *(f / candidate for f in reversed(folders)), top_dir / candidate]
+    for path in places:
         if path.is_file():
             return path.resolve()
     return None

@@ -94,6 +94,36 @@ def test03_scene_files_travel_as_bytes(tmp_path):
     assert scene_files(DATA_SCENES / "whiteout.xml").digest != lowpoly.digest
 
 
+def test03b_path_folders_and_includes_reach_the_workers(llvm, cluster, tmp_path):
+    # Mitsuba's own scenes: <path value="../../common"/>, then files and includes named relative to it.
+    common = tmp_path / "common"
+    (common / "meshes").mkdir(parents=True)
+    (tmp_path / "unused").mkdir()
+    (common / "meshes" / "sphere_6x8.ply").write_bytes((DATA_SCENES / "meshes" / "sphere_6x8.ply").read_bytes())
+    (common / "stage.xml").write_text("""<scene version="3.0.0">
+        <shape type="ply"><string name="filename" value="meshes/sphere_6x8.ply"/></shape>
+        <emitter type="constant"/></scene>""")
+    scene = tmp_path / "scenes" / "mine" / "scene.xml"
+    scene.parent.mkdir(parents=True)
+    scene.write_text("""<scene version="3.0.0">
+        <default name="extra" value="../../unused"/>
+        <path value="../../common"/>
+        <path value="$extra"/>
+        <sensor type="perspective"><transform name="to_world"><lookat origin="0,0,4" target="0,0,0" up="0,1,0"/>
+            </transform><film type="hdrfilm"><integer name="width" value="12"/><integer name="height" value="8"/>
+            <rfilter type="box"/></film></sensor>
+        <include filename="stage.xml"/>
+    </scene>""")
+    files = scene_files(scene)
+    assert set(files.folders) == {"common", "unused"}
+    assert {"common/stage.xml", "common/meshes/sphere_6x8.ply", "scenes/mine/scene.xml"} == set(files.files)
+    assert (files.materialize(tmp_path / "elsewhere").parent.parent.parent / "unused").is_dir()
+    options = {"integrator": {"type": "direct"}, "spp": 4, "seed": 1}
+    here = render_converged(scene, **options)
+    there = render_converged(scene, executor=cluster, **options)
+    assert same(here, there) and here.image.mean() > 0.1
+
+
 # ---------------------------------------------------------------- test04: the command line
 
 def test04_cli_render_on_a_scheduler_equals_in_process(llvm, cluster, tmp_path, capsys):
