@@ -21,6 +21,12 @@ How to use them (new commands and options, please do the same)::
         width, height = limits.resolution(args.resolution)     # each in [1, MAX_SIDE]
         limits.check_image_memory(width, height, channels=5)   # against free memory
 
+integrator parameters that multiply the work (``max_depth``,
+``shading_samples`` ..., :data:`INTEGRATOR_COUNTS`) with
+:func:`check_integrator` (a ``load_dict`` dictionary; done by
+:func:`pbrmodels.render.load_integrator`) and
+:func:`pbrmodels.scene_files.check_scene_integrators` (an XML scene's
+``<integrator>`` elements; done by :func:`pbrmodels.render.load_scene`),
 and inside library code that learns a size late (an XML film's resolution
 after ``-D resx=...``), :func:`check_render` before ``mi.render``:
 :func:`pbrmodels.render.render_scene` already calls it, so every command
@@ -266,6 +272,68 @@ def check_render(width: int, height: int, spp: int, channels: int = 5, *, passes
     if not passes and int(width) * int(height) * spp_checked > MAX_WAVEFRONT:
         raise UserError(f"{width}×{height} pixels at {spp_checked} spp is more than 2^32 samples in one "
                         "render call; use fewer spp or a smaller image")
+
+
+# ---------------------------------------------------------------- integrator parameters
+
+#: The longest path an integrator may be asked for (``max_depth``, ``rr_depth``): every bounce
+#: is one more pass over the wavefront, and beyond a few hundred no scene shows a difference.
+MAX_DEPTH = 1024
+#: The most samples an integrator may draw per shading point (``shading_samples``,
+#: ``emitter_samples``, ``bsdf_samples``): each multiplies the whole render's work.
+MAX_SHADING_SAMPLES = 2**12
+
+#: Integrator parameters that multiply a render's work, whichever integrator has them
+#: (Mitsuba's path, volpath, prb*, ptracer, direct, ao, direct_projective ...; ours: ao):
+#: name → (smallest, largest) allowed, and what the smallest special value means.
+INTEGRATOR_COUNTS = {
+    "max_depth": (-1, MAX_DEPTH),            # -1: unlimited (Russian roulette ends the paths)
+    "rr_depth": (1, MAX_DEPTH),
+    "shading_samples": (1, MAX_SHADING_SAMPLES),
+    "emitter_samples": (0, MAX_SHADING_SAMPLES),
+    "bsdf_samples": (0, MAX_SHADING_SAMPLES),
+    "samples_per_pass": (-1, MAX_SPP),       # ptracer; -1: every sample in one pass
+    "sppc": (0, MAX_SPP),                    # direct_projective / prb_projective: spp of each term
+    "sppp": (0, MAX_SPP),
+    "sppi": (0, MAX_SPP),
+}
+
+
+def integrator_count(name: str, value, where: str = "the integrator") -> int:
+    """An integrator parameter of :data:`INTEGRATOR_COUNTS` checked against its range.
+
+    Examples
+    --------
+    >>> integrator_count("max_depth", -1)
+    -1
+    >>> integrator_count("shading_samples", 10**6, "--integrator")
+    Traceback (most recent call last):
+    ...
+    pbrmodels.errors.UserError: --integrator: shading_samples must be an integer in [1, 4096], got 1000000
+    """
+    low, high = INTEGRATOR_COUNTS[name]
+    return integer(value, f"{where}: {name}", minimum=low, maximum=high)
+
+
+def check_integrator(spec, where: str = "--integrator") -> None:
+    """Check every count of :data:`INTEGRATOR_COUNTS` in an integrator's
+    ``load_dict`` dictionary, nested integrators (``aov``, ``moment`` ...) included.
+
+    Examples
+    --------
+    >>> check_integrator({"type": "aov", "aovs": "dd:depth", "integrator": {"type": "path", "max_depth": 8}})
+    >>> check_integrator({"type": "path", "max_depth": 10**9})
+    Traceback (most recent call last):
+    ...
+    pbrmodels.errors.UserError: --integrator: max_depth must be an integer in [-1, 1024], got 1000000000
+    """
+    if not isinstance(spec, dict):
+        return
+    for key, value in spec.items():
+        if key in INTEGRATOR_COUNTS:
+            integrator_count(key, value, where)
+        elif isinstance(value, dict) and value.get("type") is not None:
+            check_integrator(value, f"{where}, nested {value['type']!r}")
 
 
 # ---------------------------------------------------------------- argparse types

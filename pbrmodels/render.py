@@ -118,14 +118,20 @@ def load_scene(path: str | os.PathLike, parameters: dict | None = None):
     """Load a Mitsuba XML scene; ``parameters`` fill its ``$name`` defaults.
 
     Raises :class:`UserError` for a missing, unreadable or malformed file,
-    an unknown plugin, a bad plugin parameter or an unused ``parameters`` key.
+    an unknown plugin, a bad plugin parameter, an unused ``parameters`` key
+    or an integrator count beyond :data:`pbrmodels.limits.INTEGRATOR_COUNTS`.
+    The vertex normals Mitsuba computes are made reproducible
+    (:func:`reproducible_vertex_normals`).
     """
     import mitsuba as mi
+
+    from pbrmodels.scene_files import check_scene_integrators
 
     path = Path(path)
     if not path.is_file():
         raise UserError(f"no such scene file: {str(path)!r}")
     params = {str(k): str(v) for k, v in (parameters or {}).items()}
+    check_scene_integrators(path, params)  # max_depth, shading_samples ... within pbrmodels.limits
     try:
         scene = mi.load_file(str(path), **params)
     except Exception as error:  # noqa: BLE001 - Mitsuba raises RuntimeError with parser details
@@ -189,7 +195,8 @@ def reproducible_vertex_normals(scene) -> int:
 def load_integrator(spec):
     """An integrator from a plugin name (``"path"``), a ``load_dict``
     dictionary or an ``mi.Integrator``. Raises :class:`UserError` for an
-    unknown plugin or a bad parameter."""
+    unknown plugin, a bad parameter or a count beyond
+    :data:`pbrmodels.limits.INTEGRATOR_COUNTS` (``max_depth`` ...)."""
     import mitsuba as mi
 
     if isinstance(spec, mi.Integrator):
@@ -198,6 +205,7 @@ def load_integrator(spec):
         spec = {"type": spec}
     if not isinstance(spec, dict) or not isinstance(spec.get("type"), str):
         raise UserError(f"an integrator is a plugin name or a dictionary with a 'type', got {spec!r}")
+    limits.check_integrator(spec, f"integrator {spec['type']!r}")  # max_depth, shading_samples ... bounded
     try:
         integrator = mi.load_dict(spec)
     except Exception as error:  # noqa: BLE001

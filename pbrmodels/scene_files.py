@@ -134,3 +134,50 @@ def _resolve(name: str, here: Path, top_dir: Path, folders: list | tuple = ()) -
         if path.is_file():
             return path.resolve()
     return None
+
+
+def check_scene_integrators(path: str | os.PathLike, parameters: dict | None = None) -> None:
+    """Refuse, in one line, an XML scene whose ``<integrator>`` elements (in
+    the file or its ``<include>`` files, nested integrators too) set a count
+    that multiplies the work beyond :data:`pbrmodels.limits.INTEGRATOR_COUNTS`
+    (``max_depth``, ``shading_samples`` ...), after ``$name`` substitution.
+
+    Raises :class:`UserError` naming the file, the integrator, the
+    parameter, the allowed range and the value. A file that cannot be read
+    or parsed is left to Mitsuba's loader to report.
+    """
+    from pbrmodels import limits
+
+    top = Path(path).resolve()
+    given = {str(k): str(v) for k, v in (parameters or {}).items()}
+    seen: set[Path] = set()
+    folders: list[Path] = []
+
+    def walk(xml: Path) -> None:
+        if xml in seen or not xml.is_file():
+            return
+        seen.add(xml)
+        try:
+            tree = ET.fromstring(xml.read_bytes())
+        except (ET.ParseError, OSError):
+            return
+        values = {d.get("name"): d.get("value", "") for d in tree.iter("default")}
+        values.update(given)
+        for element in tree.iter():
+            if element.tag == "path" and element.get("value"):
+                folder = Path(_PARAMETER.sub(lambda m: values.get(m.group(1), m.group(0)), element.get("value")))
+                folders.append((folder if folder.is_absolute() else xml.parent / folder).resolve())
+            elif element.tag == "include" and element.get("filename"):
+                name = _PARAMETER.sub(lambda m: values.get(m.group(1), m.group(0)), element.get("filename"))
+                target = _resolve(name, xml.parent, top.parent, folders)
+                if target is not None:
+                    walk(target)
+            elif element.tag == "integrator":
+                for child in element:
+                    name = child.get("name")
+                    if name in limits.INTEGRATOR_COUNTS and child.tag in ("integer", "float", "string"):
+                        value = _PARAMETER.sub(lambda m: values.get(m.group(1), m.group(0)), child.get("value", ""))
+                        if "$" not in value:  # an undefined parameter: Mitsuba's loader says so
+                            limits.integrator_count(name, value, f"{xml.name}, integrator {element.get('type')!r}")
+
+    walk(top)

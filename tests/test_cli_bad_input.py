@@ -56,6 +56,11 @@ def files(tmp_path_factory) -> dict[str, str]:
         "plugin_error.xml": '<bsdf type="phong"><float name="n" value="-1"/></bsdf>',
         "huge_film.xml": film.format(w=100000, h=100000),
         "malformed.xml": "<shape type='sphere'>",
+        # integrator counts that multiply the work (pbrmodels.limits.INTEGRATOR_COUNTS), in the XML
+        "deep_path.xml": '<integrator type="path"><integer name="max_depth" value="1000000"/></integrator>',
+        "deep_nested.xml": ('<default name="n" value="4"/><integrator type="aov"><string name="aovs" '
+                            'value="dd:depth"/><integrator type="direct"><integer name="emitter_samples" '
+                            'value="$n"/></integrator></integrator>' + film.format(w=8, h=8)),
     }
     for name, body in xml.items():
         (root / name).write_text(f"<scene version='3.0.0'>{body}</scene>")
@@ -96,6 +101,30 @@ def _table():
         ("render-unreferenced", ["render", "{unreferenced.xml}"], 'plugin "diffuse" has no parameter "foo"'),
         ("render-plugin-error", ["render", "{plugin_error.xml}"], "phong: parameter 'n' = -1.0 is outside"),
         ("render-malformed-xml", ["render", "{malformed.xml}"], "cannot load scene"),
+        # ---- render: integrator counts that multiply the work (pbrmodels.limits.INTEGRATOR_COUNTS)
+        ("render-integrator-max-depth", ["render", "cornell_box", "--integrator", '{"type": "path", "max_depth": 1e9}'],
+         "integrator 'path': max_depth must be an integer in [-1, 1024], got 1000000000"),
+        ("render-integrator-max-depth-below", ["render", "cornell_box", "--integrator",
+                                               '{"type": "path", "max_depth": -5}'], "max_depth must be an integer"),
+        ("render-integrator-rr-depth", ["render", "cornell_box", "--integrator",
+                                        '{"type": "volpath", "rr_depth": 1000000}'], "rr_depth must be an integer"),
+        ("render-integrator-shading-samples", ["render", "cornell_box", "--integrator",
+                                               '{"type": "ao", "shading_samples": 100000000}'],
+         "integrator 'ao': shading_samples must be an integer in [1, 4096], got 100000000"),
+        ("render-integrator-direct-samples", ["render", "cornell_box", "--integrator",
+                                              '{"type": "direct", "bsdf_samples": 1000000}'], "bsdf_samples"),
+        ("render-integrator-nested", ["render", "cornell_box", "--integrator",
+                                      '{"type": "aov", "aovs": "dd:depth", "integrator": '
+                                      '{"type": "direct", "emitter_samples": 1000000}}'],
+         "integrator 'aov', nested 'direct': emitter_samples must be an integer in [0, 4096]"),
+        ("render-integrator-ptracer-pass", ["render", "cornell_box", "--integrator",
+                                            f'{{"type": "ptracer", "samples_per_pass": {huge}}}'], "samples_per_pass"),
+        ("render-integrator-projective", ["render", "cornell_box", "--integrator",
+                                          f'{{"type": "direct_projective", "sppi": {huge}}}'], "sppi"),
+        ("render-xml-max-depth", ["render", "{deep_path.xml}"],
+         "deep_path.xml, integrator 'path': max_depth must be an integer in [-1, 1024], got 1000000"),
+        ("render-xml-nested-define", ["render", "{deep_nested.xml}", "-D", "n=100000"],
+         "deep_nested.xml, integrator 'direct': emitter_samples must be an integer in [0, 4096], got 100000"),
         ("render-no-scene", ["render", "no_such_scene"], "no_such_scene"),
         ("render-bad-variant", ["render", "cornell_box", "--variant", "cuda_nope"], "unknown variant"),
         ("render-integrator-json", ["render", "cornell_box", "--integrator", "{oops"], "not valid JSON"),
@@ -336,6 +365,20 @@ def test_report_absurd_manifest_spp(tmp_path, capsys, monkeypatch):
     _, _, err = run_bad(["report", "--out", "r", "--scene", "greedy", "--no-previews", "--no-fits"],
                         capsys, tmp_path)
     assert "scene 'greedy', render 'ao'" in err and "spp" in err
+
+
+def test_report_absurd_manifest_integrator(tmp_path, capsys, monkeypatch):
+    """A scene manifest whose integrator asks for 10^6 bounces fails while the manifests are checked."""
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    (scenes / "deep.json").write_text(json.dumps({
+        "title": "t", "description": "d", "scene": CORNELL, "spp": {"preview": 4, "final": 4},
+        "parameters": {"preview": {"resx": 8, "resy": 8}, "final": {"resx": 8, "resy": 8}},
+        "renders": [{"label": "gi", "title": "gi", "integrator": {"type": "path", "max_depth": 10**6}}]}))
+    monkeypatch.setenv("PBRMODELS_SCENE_PATH", str(scenes))
+    monkeypatch.chdir(tmp_path)
+    _, _, err = run_bad(["report", "--out", "r", "--scene", "deep", "--no-previews", "--no-fits"], capsys, tmp_path)
+    assert "scene 'deep', render 'gi'" in err and "max_depth must be an integer in [-1, 1024]" in err
 
 
 # ---------------------------------------------------------------- fuzzing the numeric options
