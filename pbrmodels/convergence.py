@@ -189,6 +189,69 @@ def pass_spp_for(max_spp: int, pixels: int, *, passes: int = DEFAULT_PASSES,
     return max(1, min(pass_samples // max(1, pixels), math.ceil(max_spp / passes)))
 
 
+# ---------------------------------------------------------------- structured samplers
+
+#: Mitsuba's samplers whose samples of a pixel form one pattern (strata, a jittered grid, an
+#: orthogonal array, a low-discrepancy sequence), by class name → plugin name. Rendering them in
+#: passes of 1 spp with fresh seeds throws the pattern away: the image is then as noisy as with
+#: ``independent``.
+STRUCTURED_SAMPLERS = {
+    "StratifiedSampler": "stratified",
+    "MultijitterSampler": "multijitter",
+    "OrthogonalSampler": "orthogonal",
+    "LowDiscrepancySampler": "ldsampler",
+}
+
+#: What each structured sampler makes of a sample count (Mitsuba 3.9.1 rounds it up to this).
+SAMPLER_COUNTS = {
+    "stratified": "a square",
+    "multijitter": "a product of two near-equal factors",
+    "orthogonal": "the square of a prime (at least 4)",
+    "ldsampler": "a power of four (a square power of two)",
+}
+
+
+#: A structured sampler's target-error render plans about this many passes (or more, smaller
+#: ones where a pass would exceed :data:`PASS_SAMPLES`): fewer, larger patterns keep more structure.
+STRUCTURED_PASSES = 16
+
+#: The smallest pass of a structured sampler: 2 × 2 strata (a pass of 1 sample has no strata).
+STRUCTURED_MIN_SPP = 4
+
+
+def structured_pass_spp(own_count, wanted: int) -> int:
+    """The pass size of a structured sampler: the largest of its own sample
+    counts at most ``wanted`` (its smallest if none is), where
+    ``own_count(n)`` is what the sampler makes of n (non-decreasing in n).
+
+    Each pass is then one complete pattern of the sampler with its own seed:
+    independent randomized replications (for ``ldsampler``, independently
+    scrambled sequences, as randomized quasi-Monte Carlo estimates its
+    error), so the pass-to-pass spread still estimates the error of the mean.
+
+    Examples
+    --------
+    >>> squares = lambda n: int(np.ceil(np.sqrt(n))) ** 2
+    >>> structured_pass_spp(squares, 20), structured_pass_spp(squares, 16), structured_pass_spp(squares, 1)
+    (16, 16, 1)
+    >>> structured_pass_spp(lambda n: 4 ** max(1, int(np.ceil(np.log(n) / np.log(4)))), 40)
+    16
+    """
+    wanted = max(1, int(wanted))
+    if own_count(wanted) <= wanted:
+        return int(own_count(wanted))
+    low, high = 1, wanted  # own_count(low) may exceed wanted: then the smallest count is the answer
+    if own_count(low) > wanted:
+        return int(own_count(low))
+    while high - low > 1:  # largest n with own_count(n) <= wanted
+        mid = (low + high) // 2
+        if own_count(mid) <= wanted:
+            low = mid
+        else:
+            high = mid
+    return int(own_count(low))
+
+
 # ---------------------------------------------------------------- the sums
 
 class PassSums:

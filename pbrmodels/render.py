@@ -36,6 +36,15 @@ image is the same pixel for pixel either way. Pass 0 uses ``seed`` itself
 k > 0 a seed derived from (seed, k). :func:`render_scene` without progress
 is one ``mi.render`` call; with progress it is :func:`render_converged` of
 the fixed plan.
+
+Structured samplers (``stratified``, ``multijitter``, ``orthogonal``,
+``ldsampler``; :data:`~pbrmodels.convergence.STRUCTURED_SAMPLERS`) lose
+their pattern when a render is split into small passes with fresh seeds.
+Without a target error or time limit their render is therefore one pass at
+the full spp, exactly ``mi.render(scene, spp=spp, seed=seed)`` (at the count
+Mitsuba rounds spp to: a square for ``stratified``, a power of four for
+``ldsampler`` ...); with one, every pass is a whole pattern of one of the
+sampler's own counts, and the metadata's ``pass_structure`` says which.
 """
 
 from __future__ import annotations
@@ -51,8 +60,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbrmodels.convergence import (DEFAULT_MAX_SPP, DEFAULT_PASSES, ERROR_STATISTIC, TARGET_PASSES, Pass, PassPlan,
-                                   PassSums, StoppingRule, pass_seed, pass_spp_for)
+from pbrmodels.convergence import (DEFAULT_MAX_SPP, DEFAULT_PASSES, ERROR_STATISTIC, SAMPLER_COUNTS,
+                                   STRUCTURED_MIN_SPP, STRUCTURED_PASSES, STRUCTURED_SAMPLERS, TARGET_PASSES, Pass, PassPlan, PassSums, StoppingRule,
+                                   pass_seed, pass_spp_for, structured_pass_spp)
 from pbrmodels.errors import UserError
 from pbrmodels import limits
 from pbrmodels.limits import check_render
@@ -293,7 +303,8 @@ def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None =
 
     spp = limits.max_spp(spp, "spp")
     scene, integrator = _prepare(scene, variant, integrator, parameters)
-    spp = spp if spp is not None else int(scene.sensors()[0].sampler().sample_count())
+    sampler = scene.sensors()[0].sampler()
+    spp = _sampler_counts(sampler)(spp) if spp is not None else int(sampler.sample_count())  # what mi.render draws
     check_render(*scene.sensors()[0].film().crop_size(), spp, channels=5 + _aov_count(integrator),
                  passes=False)  # sizes known only now (an XML film after -D resx=...)
     start = time.perf_counter()
@@ -362,7 +373,9 @@ class Converged:
     plus ``pass_spp``, ``error`` (:func:`pbrmodels.convergence.relative_error`),
     ``error_statistic``, ``target_error``, ``target_reached``, ``max_spp``,
     ``max_time``, ``stopped`` (``"spp"``, ``"target_error"``, ``"max_spp"`` or
-    ``"max_time"``) and ``executor``."""
+    ``"max_time"``), ``executor``, ``sampler`` (the scene sampler's plugin
+    name) and ``pass_structure`` (how the passes relate to the sampler's
+    pattern, see the module docstring)."""
 
     image: np.ndarray
     stderr: np.ndarray | None
@@ -454,6 +467,64 @@ class PassRenderer:
         return _LOADED[key]
 
 
+def _sampler_counts(sampler):
+    """``own(n)``: the sample count ``sampler`` renders when asked for n
+    (Mitsuba rounds a structured sampler's count up to one of its own; see
+    :data:`~pbrmodels.convergence.SAMPLER_COUNTS`), asked of a clone with
+    Mitsuba's rounding warnings silenced."""
+    import mitsuba as mi
+
+    probe, known = sampler.clone(), {}
+
+    def own(n: int) -> int:
+        if n not in known:
+            logger = mi.logger()
+            level = logger.log_level()
+            logger.set_log_level(mi.LogLevel.Error)
+            try:
+                probe.set_sample_count(int(n))
+                known[n] = int(probe.sample_count())
+            finally:
+                logger.set_log_level(level)
+        return known[n]
+
+    return own
+
+
+def _sampler_name(sampler) -> str:
+    """The plugin name of a sampler (``IndependentSampler`` → ``independent``)."""
+    name = sampler.class_name()
+    return name[: -len("Sampler")].lower() if name.endswith("Sampler") else name
+
+
+def _structured_plan(sampler, name: str, seed: int, total: int, pixels: int, *, single: bool,
+                     pass_spp: int | None) -> tuple[PassPlan, str]:
+    """The plan of a structured sampler (:data:`~pbrmodels.convergence.STRUCTURED_SAMPLERS`)
+    and the sentence that says how it keeps the sampler's structure.
+
+    Without a target error or time limit (``single``) it is one pass of the
+    count ``mi.render(spp=total)`` draws, as Mitsuba renders it (unless that
+    is more than 2^32 samples in one call). Otherwise every pass is one of
+    the sampler's own counts (:func:`~pbrmodels.convergence.structured_pass_spp`)
+    near ``pass_spp`` or near total / :data:`~pbrmodels.convergence.STRUCTURED_PASSES`
+    (at least :data:`~pbrmodels.convergence.STRUCTURED_MIN_SPP`, at most
+    :data:`PASS_SAMPLES` samples a pass), and the total a whole number of passes."""
+    own = _sampler_counts(sampler)
+    count = SAMPLER_COUNTS[name]
+    if single:
+        total = own(total)
+        if pixels * total <= limits.MAX_WAVEFRONT:
+            return (PassPlan(seed=seed, pass_spp=total, max_spp=total),
+                    f"one pass of {total} spp: the {name} sampler's whole pattern, as mi.render draws it")
+    wanted = pass_spp or max(STRUCTURED_MIN_SPP, pass_spp_for(total, pixels, passes=STRUCTURED_PASSES,
+                                                              pass_samples=PASS_SAMPLES))
+    size = structured_pass_spp(own, wanted)
+    total = max(size, total // size * size)
+    return (PassPlan(seed=seed, pass_spp=size, max_spp=total),
+            f"passes of {size} spp, each a whole {name} pattern ({count}) with its own seed: "
+            "independent randomized replications, whose spread is the error estimate")
+
+
 def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
                      integrator=None, aovs: str | None = None, parameters: dict | None = None,
                      target_error: float | None = None, max_spp: int | None = None,
@@ -480,7 +551,9 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     max_spp, max_time : optional
         Stop at this many samples per pixel / seconds.
     pass_spp : int, optional
-        Samples per pixel of each pass (default :func:`~pbrmodels.convergence.pass_spp_for`).
+        Samples per pixel of each pass (default :func:`~pbrmodels.convergence.pass_spp_for`);
+        for a structured sampler, the nearest of its own counts at most this
+        (:func:`~pbrmodels.convergence.structured_pass_spp`).
     executor : optional
         A :mod:`pbrmodels.distributed` executor (default: in-process).
     progress : text stream, optional
@@ -508,14 +581,23 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     width, height = (int(v) for v in loaded.sensors()[0].film().crop_size())
 
     # ---------------------------------------------------- the plan
+    sampler = loaded.sensors()[0].sampler()
     if target_error is None:
-        total = spp if spp is not None else int(loaded.sensors()[0].sampler().sample_count())
+        total = spp if spp is not None else int(sampler.sample_count())
         total = min(total, max_spp) if max_spp is not None else total
     else:
         total = max_spp or spp or DEFAULT_MAX_SPP
     passes = DEFAULT_PASSES if target_error is None else TARGET_PASSES
-    plan = PassPlan(seed=int(seed), max_spp=total,
-                    pass_spp=pass_spp or pass_spp_for(total, width * height, passes=passes, pass_samples=PASS_SAMPLES))
+    structured = STRUCTURED_SAMPLERS.get(sampler.class_name())
+    if structured is None:
+        plan = PassPlan(seed=int(seed), max_spp=total, pass_spp=pass_spp or pass_spp_for(
+            total, width * height, passes=passes, pass_samples=PASS_SAMPLES))
+        structure = "independent passes, each with its own seed"
+    else:
+        plan, structure = _structured_plan(sampler, structured, int(seed), total, width * height,
+                                           single=target_error is None and max_time is None and pass_spp is None,
+                                           pass_spp=pass_spp)
+        total = plan.max_spp
     check_render(width, height, total, channels=5 + _aov_count(loaded_integrator))
     rule = StoppingRule(target_error=target_error, max_time=max_time)
 
@@ -577,6 +659,8 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
         "max_time": max_time,
         "stopped": stopped,
         "executor": "in-process" if not executor.distributed else f"dask, {executor.slots} worker threads",
+        "sampler": structured or _sampler_name(sampler),
+        "pass_structure": structure,
     })
     return Converged(image, None if stderr is None else stderr.astype(np.float32), metadata)
 

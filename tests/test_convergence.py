@@ -291,3 +291,68 @@ def test10_stopping_rule_checks_its_bounds():
     with pytest.raises(UserError, match="^max_time must be a positive number"):
         StoppingRule(max_time=0.0)
     assert StoppingRule(target_error=np.float64(0.5)).reason(PassSums(), 0.0) is None
+
+
+# ---------------------------------------------------------------- test11: structured samplers keep their structure
+
+SAMPLED = """<scene version="3.0.0">
+    <default name="sampler" value="independent"/>
+    <default name="spp" value="16"/>
+    <integrator type="path"><integer name="max_depth" value="2"/></integrator>
+    <sensor type="perspective"><float name="fov" value="35"/>
+        <transform name="to_world"><lookat origin="0,1.5,4" target="0,0.4,0" up="0,1,0"/></transform>
+        <sampler type="$sampler"><integer name="sample_count" value="$spp"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="24"/>
+            <rfilter type="box"/></film></sensor>
+    <emitter type="constant"/>
+    <shape type="sphere"><point name="center" x="0" y="0.6" z="0"/><float name="radius" value="0.6"/></shape>
+    <shape type="rectangle"><transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform></shape>
+</scene>
+"""
+
+
+@pytest.fixture(scope="module")
+def sampled_scene(tmp_path_factory):
+    """A sphere on a floor under a uniform sky, one bounce: soft occlusion, where strata pay."""
+    path = tmp_path_factory.mktemp("sampled") / "sampled.xml"
+    path.write_text(SAMPLED)
+    return path
+
+
+def rmse(a, b) -> float:
+    return float(np.sqrt(np.mean(np.square(np.asarray(a, np.float64)[..., :3] - np.asarray(b, np.float64)[..., :3]))))
+
+
+@pytest.mark.parametrize("sampler, spp, drawn", [("multijitter", 16, 16), ("stratified", 16, 16),
+                                                 ("orthogonal", 16, 25), ("ldsampler", 8, 16)])
+def test11_fixed_spp_is_one_render_of_the_whole_pattern(llvm, sampled_scene, sampler, spp, drawn):
+    # Passes of 1 spp with fresh seeds used to make these as noisy as `independent` (issue 21: 0.295
+    # against 0.207): now the render is mi.render's own, at the count Mitsuba rounds spp to.
+    import mitsuba as mi
+
+    scene = mi.load_file(str(sampled_scene), sampler=sampler)
+    plain = [np.array(mi.render(scene, spp=drawn, seed=s)) for s in (0, 1)]
+    ours = render_converged(sampled_scene, parameters={"sampler": sampler}, spp=spp, seed=0)
+    meta = ours.metadata
+    assert meta["passes"] == 1 and meta["spp"] == meta["pass_spp"] == drawn and meta["sampler"] == sampler
+    assert "one pass" in meta["pass_structure"] and sampler in meta["pass_structure"]
+    assert np.array_equal(ours.image, plain[0])
+    assert rmse(ours.image, plain[1]) <= 1.05 * rmse(plain[0], plain[1])
+
+
+@pytest.mark.parametrize("sampler, sizes", [("ldsampler", {4, 16, 64}), ("stratified", {1, 4, 9, 16}),
+                                            ("orthogonal", {4, 9, 25})])
+def test12_target_error_passes_are_whole_patterns(llvm, sampled_scene, sampler, sizes):
+    import mitsuba as mi
+
+    options = {"target_error": 0.001, "max_spp": 128, "seed": 3}  # unreachable: all 128 spp (or fewer) are drawn
+    ours = render_converged(sampled_scene, parameters={"sampler": sampler}, **options)
+    meta = ours.metadata
+    assert meta["pass_spp"] in sizes and meta["spp"] == meta["passes"] * meta["pass_spp"] <= 128
+    assert meta["passes"] >= 4 and "each a whole" in meta["pass_structure"] and meta["stopped"] == "max_spp"
+    # Strata kept: closer to the truth than `independent` at the same spp (measured 0.0074-0.0088
+    # against 0.0107 at 256 spp on a 48x32 film; the truth here is a 2048-spp render).
+    truth = np.array(mi.render(mi.load_file(str(sampled_scene)), spp=2048, seed=99))
+    independent = render_converged(sampled_scene, spp=meta["spp"], seed=3)
+    assert rmse(ours.image, truth) < 0.95 * rmse(independent.image, truth)
+    assert independent.metadata["pass_structure"].startswith("independent passes")
