@@ -207,7 +207,7 @@ SAMPLER_COUNTS = {
     "stratified": "a square",
     "multijitter": "a product of two near-equal factors",
     "orthogonal": "the square of a prime (at least 4)",
-    "ldsampler": "a power of four (a square power of two)",
+    "ldsampler": "a power of four",
 }
 
 
