@@ -160,6 +160,9 @@ class DaskExecutor:
         items = iter(items)
         exhausted = False
         index = 0
+        # The task is sent to every worker once, not inside each submission: a scene's files
+        # travel with it (73 MiB for Mitsuba's lego tutorial scene, which Dask otherwise sends per pass).
+        [task] = self.client.scatter([fn], broadcast=True, hash=False)
         try:
             while True:
                 while not exhausted and len(pending) < AHEAD_PER_THREAD * self.slots:
@@ -168,7 +171,7 @@ class DaskExecutor:
                     except StopIteration:
                         exhausted = True
                         break
-                    pending.append(self.client.submit(run_task, fn, item, key=f"{prefix}-{index}",
+                    pending.append(self.client.submit(run_task, task, item, key=f"{prefix}-{index}",
                                                       pure=False, retries=self.retries))
                     index += 1
                 if not pending:
@@ -178,6 +181,7 @@ class DaskExecutor:
         finally:
             for future in pending:
                 future.cancel()
+            task.release()
 
     def close(self) -> None:
         _quiet()  # a local cluster logs its shutdown at INFO level otherwise

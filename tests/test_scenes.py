@@ -209,3 +209,53 @@ def test08_cornell_box_colour_bleeding_and_caustic(llvm):
     # Below the glass sphere (its shadow in direct light) the caustic is bright.
     caustic = (slice(28, 30), slice(20, 24))
     assert gi[caustic].mean() > 0.2 and gi[caustic].mean() > 5.0 * direct[caustic].mean()
+
+
+# ---------------------------------------------------------------- test09: loads are reproducible across processes
+
+NORMALS_PROBE = """
+import hashlib, sys
+import mitsuba as mi, numpy as np
+import pbrmodels
+pbrmodels.set_variant("llvm_ad_rgb")
+from pbrmodels.render import load_scene
+scene = load_scene(sys.argv[1])
+normals = np.array(mi.traverse(scene)["grid.vertex_normals"])
+image = np.array(mi.render(scene, spp=2, seed=1))
+print(hashlib.sha256(normals.tobytes()).hexdigest(), hashlib.sha256(image.tobytes()).hexdigest())
+"""
+
+
+def test09_computed_vertex_normals_are_the_same_in_every_process(llvm, tmp_path):
+    # Mitsuba sums a PLY's missing vertex normals with atomic additions on every thread: on this
+    # 318 k-triangle mesh, 4 processes gave 4 different sets (measured). No one-thread pool (it
+    # deadlocks on EXR files): load_scene re-sums them in a fixed order instead.
+    import subprocess
+    import sys
+
+    from pbrmodels.normals import vertex_normals
+
+    n = 400
+    x, z = np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n))
+    positions = np.stack([x, 0.2 * np.sin(5 * x) * np.cos(4 * z), z], axis=-1).reshape(-1, 3).astype(np.float32)
+    i = np.arange(n * n).reshape(n, n)
+    a, b, c, d = i[:-1, :-1].ravel(), i[:-1, 1:].ravel(), i[1:, :-1].ravel(), i[1:, 1:].ravel()
+    faces = np.concatenate([np.stack([a, c, b], 1), np.stack([b, c, d], 1)])
+    faces = faces[np.random.default_rng(0).permutation(len(faces))].astype(np.uint32)  # scattered writes
+    mesh = mi.Mesh("grid", len(positions), len(faces), has_vertex_normals=False)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(positions.ravel())
+    params["faces"] = mi.UInt32(faces.ravel())
+    params.update()
+    mesh.write_ply(str(tmp_path / "grid.ply"))
+    (tmp_path / "grid.xml").write_text("""<scene version="3.0.0"><integrator type="direct"/>
+        <sensor type="perspective"><transform name="to_world"><lookat origin="0,3,2" target="0,0,0" up="0,1,0"/>
+        </transform><film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="24"/>
+        <rfilter type="box"/></film></sensor>
+        <shape type="ply" id="grid"><string name="filename" value="grid.ply"/></shape>
+        <emitter type="directional"><vector name="direction" x="1" y="-1" z="0.3"/></emitter></scene>""")
+    runs = {subprocess.run([sys.executable, "-c", NORMALS_PROBE, str(tmp_path / "grid.xml")], capture_output=True,
+                           text=True, timeout=300, check=True).stdout.split()[-2:][0] for _ in range(3)}
+    assert len(runs) == 1  # one set of normals in three processes
+    loaded = np.array(mi.traverse(load_scene(tmp_path / "grid.xml"))["grid.vertex_normals"])
+    assert np.abs(loaded - vertex_normals(positions, faces.astype(np.int64), "angle").ravel()).max() < 1e-6
