@@ -222,11 +222,11 @@ def run_task(fn: Callable, item):
     global _threads_set
     if not _threads_set:
         _threads_set = True
-        threads = os.environ.get(THREADS_ENV)
-        if threads:
-            import drjit as dr
+        import drjit as dr
 
-            dr.set_thread_count(drjit_threads(int(threads)))
+        threads = os.environ.get(THREADS_ENV)
+        if threads or dr.thread_count() < MIN_DRJIT_THREADS:  # a one-core worker of a --scheduler cluster too
+            dr.set_thread_count(drjit_threads(int(threads or dr.thread_count())))
     return fn(item)
 
 

@@ -141,13 +141,25 @@ def load_scene(path: str | os.PathLike, parameters: dict | None = None):
     if not path.is_file():
         raise UserError(f"no such scene file: {str(path)!r}")
     params = {str(k): str(v) for k, v in (parameters or {}).items()}
-    check_scene_integrators(path, params)  # max_depth, shading_samples ... within pbrmodels.limits
+    check_scene_integrators(path, params)
+    _at_least_two_threads()  # max_depth, shading_samples ... within pbrmodels.limits
     try:
         scene = mi.load_file(str(path), **params)
     except Exception as error:  # noqa: BLE001 - Mitsuba raises RuntimeError with parser details
         raise UserError(f"cannot load scene {str(path)!r}: {mitsuba_message(error)}") from None
     reproducible_vertex_normals(scene)
     return scene
+
+
+def _at_least_two_threads() -> None:
+    """Dr.Jit's pool raised to :data:`pbrmodels.distributed.MIN_DRJIT_THREADS` if smaller (a
+    one-core machine's default): with one thread, reading an EXR file deadlocks."""
+    import drjit as dr
+
+    from pbrmodels.distributed import MIN_DRJIT_THREADS
+
+    if dr.thread_count() < MIN_DRJIT_THREADS:
+        dr.set_thread_count(MIN_DRJIT_THREADS)
 
 
 #: Largest difference between Mitsuba's vertex normals and :func:`reproducible_vertex_normals`'
@@ -341,6 +353,7 @@ def _prepare(scene, variant, integrator, parameters):
     if isinstance(scene, SceneRecipe):
         scene = scene.build()
     if isinstance(scene, dict):
+        _at_least_two_threads()
         try:
             scene = mi.load_dict(scene)
         except Exception as error:  # noqa: BLE001

@@ -138,3 +138,20 @@ def test05_image_space_fit_on_the_exr_scene(exr_scene, tmp_path):
             "--image-space", "--scene", exr_scene, "--material", "mat", "--steps", 2, "--spp", 2), tmp_path)
     fit = json.loads((tmp_path / "fit.json").read_text())
     assert fit["model"] == "phong" and np.isfinite(fit["params"]["n"])
+
+
+# ---------------------------------------------------------------- test06: a one-core machine
+
+def test06_library_load_on_a_one_thread_pool(exr_scene, tmp_path):
+    # Dr.Jit's default pool on a one-core machine (or a caller's set_thread_count(1)) has one
+    # thread: load_scene raises it to two before Mitsuba reads the EXR files.
+    script = textwrap.dedent(f"""
+        import drjit as dr
+        import pbrmodels
+        from pbrmodels.render import load_scene
+        pbrmodels.set_variant("llvm_ad_rgb")
+        dr.set_thread_count(1)
+        load_scene({str(exr_scene)!r})
+        print(dr.thread_count())
+    """)
+    assert run(["-c", script], tmp_path).stdout.split()[-1] == "2"
