@@ -519,9 +519,10 @@ def _structured_plan(sampler, name: str, seed: int, total: int, pixels: int, *, 
     count ``mi.render(spp=total)`` draws, as Mitsuba renders it (unless that
     is more than 2^32 samples in one call). Otherwise every pass is one of
     the sampler's own counts (:func:`~pbrmodels.convergence.structured_pass_spp`)
-    near ``pass_spp`` or near total / :data:`~pbrmodels.convergence.STRUCTURED_PASSES`
-    (at least :data:`~pbrmodels.convergence.STRUCTURED_MIN_SPP`, at most
-    :data:`PASS_SAMPLES` samples a pass), and the total a whole number of passes."""
+    at most ``pass_spp``, or else near total / :data:`~pbrmodels.convergence.STRUCTURED_PASSES`
+    and :data:`PASS_SAMPLES` samples a pass but at least
+    :data:`~pbrmodels.convergence.STRUCTURED_MIN_SPP` spp; the total is a
+    whole number of passes (rounded down, at least one)."""
     own = _sampler_counts(sampler)
     count = SAMPLER_COUNTS[name]
     if single:

@@ -169,3 +169,16 @@ def test09_scene_with_the_aov_integrator(tmp_path, capsys, nested, llvm):
     else:
         assert image.shape == (12, 16, 1) and np.array_equal(image, layers["dd.y"])
     assert (tmp_path / "aov.png").is_file()
+
+
+def test10_structured_sampler_says_how_its_passes_keep_the_pattern(tmp_path, capsys, llvm):
+    scene = _write(tmp_path, "ld.xml", AOV_SCENE.format(integrator='<integrator type="direct"/>').replace(
+        '<sampler type="independent">', '<sampler type="ldsampler">'))
+    code, text, err = run(capsys, scene, "--spp", 8, "--out", tmp_path / "one.exr")
+    assert code == 0, err
+    assert "16 spp" in text and "ldsampler sampler: one pass of 16 spp" in text  # Mitsuba rounds 8 up to 16
+    code, text, err = run(capsys, scene, "--target-error", "0.0001", "--max-spp", 64, "--out", tmp_path / "te.exr")
+    assert code == 0, err
+    meta = read_exr(tmp_path / "te.exr")[2]
+    assert meta["pass_spp"] == 4 and meta["spp"] == 64 and meta["sampler"] == "ldsampler"
+    assert "ldsampler sampler: passes of 4 spp, each a whole ldsampler pattern (a power of four)" in text

@@ -216,8 +216,18 @@ def _run_scene(args, ex) -> int:
     write_png(png, rgb)
     w, h = meta["resolution"]
     print(f"wrote {out} and {png}: {w}×{h}, {meta['spp']} spp, {meta['variant']}, seed {meta['seed']}, "
-          f"{meta['seconds']:.1f} s, {_error_text(meta)}" + (f", layers {', '.join(sorted(layers))}" if layers else ""))
+          f"{meta['seconds']:.1f} s, {_error_text(meta)}" + (f", layers {', '.join(sorted(layers))}" if layers else "")
+          + _structure_text(meta))
     return 0
+
+
+def _structure_text(meta: dict) -> str:
+    """How a structured sampler's pattern was kept (:data:`pbrmodels.convergence.STRUCTURED_SAMPLERS`), if it was one."""
+    from pbrmodels.convergence import STRUCTURED_SAMPLERS
+
+    if meta.get("sampler") not in STRUCTURED_SAMPLERS.values():
+        return ""
+    return f"; {meta['sampler']} sampler: {meta['pass_structure']}"
 
 
 def _error_text(meta: dict) -> str:
