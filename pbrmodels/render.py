@@ -162,6 +162,9 @@ def _at_least_two_threads() -> None:
         dr.set_thread_count(MIN_DRJIT_THREADS)
 
 
+#: The mesh plugins that read a file and compute the vertex normals it lacks (by class name).
+MESH_FILE_LOADERS = ("PLYMesh", "OBJMesh", "SerializedMesh")
+
 #: Largest difference between Mitsuba's vertex normals and :func:`reproducible_vertex_normals`'
 #: for them to count as computed by Mitsuba (its own results differ by ~2e-7 from load to load).
 NORMALS_TOLERANCE = 1e-5
@@ -181,8 +184,10 @@ def reproducible_vertex_normals(scene) -> int:
     always bit for bit the same. A mesh whose loaded normals agree with it
     within :data:`NORMALS_TOLERANCE` gets it; normals stored in the file
     differ from it by more and are kept (and a file's normals that happen to
-    agree become the reproducible ones, a change below 1e-5). Meshes inside
-    shape groups are covered (every mesh :func:`mitsuba.traverse` reaches).
+    agree become the reproducible ones, a change below 1e-5). Only meshes
+    read from files (:data:`MESH_FILE_LOADERS`) are looked at, those inside
+    shape groups too (every one :func:`mitsuba.traverse` reaches); an
+    in-memory ``mi.Mesh`` keeps the normals it was given.
     """
     import mitsuba as mi
 
@@ -194,6 +199,8 @@ def reproducible_vertex_normals(scene) -> int:
     suffix = "vertex_normals"
     changed = []
     for key in [k for k in params.keys() if k.endswith(suffix)]:
+        if params.properties[key][2].class_name() not in MESH_FILE_LOADERS:
+            continue  # an in-memory mesh or a shape's own (rectangle, cube): normals as given
         prefix = key[: -len(suffix)]
         loaded = np.array(params[key], dtype=np.float32)
         if loaded.size == 0 or prefix + "vertex_positions" not in params or prefix + "faces" not in params:
