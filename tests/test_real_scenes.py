@@ -104,12 +104,12 @@ def test00_the_difference_tells_noise_from_a_wrong_image():
     rng = np.random.default_rng(1)
     truth = rng.uniform(0.2, 1.0, (24, 32, 3))
     a, b = (truth + rng.normal(0, 0.03, truth.shape) for _ in range(2))
-    assert harness.relative_difference(a, a) == 0.0
-    noise = harness.relative_difference(a, b)
+    assert harness.image_difference(a, a) == 0.0
+    noise = harness.image_difference(a, b)
     assert 0.03 < noise < 0.08
     # 10 % too bright is more than noise of about 5 % (a bias shows once it is comparable to the noise)
-    assert harness.relative_difference(1.1 * a, b) > MARGIN * noise
-    assert harness.relative_difference(a, b) <= MARGIN * harness.relative_difference(b, truth + rng.normal(0, 0.03, truth.shape))
+    assert harness.image_difference(1.1 * a, b) > MARGIN * noise
+    assert harness.image_difference(a, b) <= MARGIN * harness.image_difference(b, truth + rng.normal(0, 0.03, truth.shape))
 
 
 class Record:
@@ -179,9 +179,14 @@ def _renders_as_mitsuba_does(scene_id, mode, corpus_folders, tmp_path, request, 
     record("pbrmodels_seconds", round(run.seconds, 2))
     assert run.returncode == 0, run.describe()
     mine, meta = run.read()
-    assert meta["spp"] == spp and meta["variant"] == harness.VARIANT, (meta["spp"], spp)
+    assert meta["variant"] == harness.VARIANT
     if mode == "target-error":
+        # whole passes of a count the sampler draws: at most the cap, and compared at what was drawn
         assert meta["passes"] >= 2 and meta["target_error"] == TARGET_ERROR and meta["error"] is not None
+        assert 0 < meta["spp"] <= spp, (meta["spp"], spp)
+        spp = meta["spp"]
+    else:
+        assert meta["spp"] == spp, (meta["spp"], spp)
     if mode == "dask":
         assert meta["executor"].startswith("dask")
 
@@ -195,7 +200,7 @@ def _renders_as_mitsuba_does(scene_id, mode, corpus_folders, tmp_path, request, 
     if mode == "in-process":  # the same ratio for a third plain render: how MARGIN was chosen
         other = reference.layers(reference.image(NULL_SEED, spp))
         base = reference.baseline(spp)
-        record("null_ratio", {k: round(harness.relative_difference(other[k], ours[k]) / max(base[k], harness.FLOOR), 4)
+        record("null_ratio", {k: round(harness.image_difference(other[k], ours[k]) / max(base[k], harness.FLOOR), 4)
                               for k in ours})
     record("spp", meta["spp"])
     record("passes", meta["passes"])

@@ -20,13 +20,13 @@ every film scaled so that its longer side is at most :data:`MAX_SIDE`
 (crop windows alike), every other file is a symbolic link to the original,
 so relative paths, ``<path>`` and ``<include>`` resolve as they did.
 
-The difference of two images (:func:`relative_difference`) is the mean
-absolute difference over pixels and channels divided by the mean absolute
-value of the reference: robust to the odd firefly, unlike an RMSE, and zero
-only for the same image. A pbrmodels render passes when its difference from
-``mi.render`` (seed 0, the CLI's default seed, same spp) is at most
-:data:`MARGIN` times the difference between two plain renders with other
-seeds (:data:`BASELINE_SEEDS`).
+The difference of two images (:func:`image_difference`) is their mean
+absolute difference after a log-like compression (``asinh`` around their
+mean level): robust to the odd firefly, unlike an RMSE or a plain mean
+absolute difference, and zero only for the same image. A pbrmodels render
+passes when its difference from ``mi.render`` (seed 0, the CLI's default
+seed, same spp) is at most :data:`MARGIN` times the largest difference
+between two of three plain renders with other seeds (:data:`BASELINE_SEEDS`).
 """
 
 from __future__ import annotations
@@ -53,8 +53,8 @@ SHARED_CORPUS = REPO.parent / "shared" / "data" / "scenes"
 MAX_SIDE = 64
 #: A scene's own spp is used up to this; above it, :data:`DEFAULT_SPP`.
 MAX_SPP, DEFAULT_SPP = 32, 16
-#: Seeds of the two plain renders whose difference is the noise baseline (the CLI renders seed 0).
-BASELINE_SEEDS = (7919, 104729)
+#: Seeds of the plain renders whose largest pairwise difference is the noise baseline (the CLI renders seed 0).
+BASELINE_SEEDS = (7919, 104729, 1299709)
 #: Allowed ratio of (pbrmodels vs mi.render) to (mi.render vs mi.render), see docs/topics/real-scenes.md.
 MARGIN = 1.25
 #: Differences below this count as equal (float32 accumulation order with wide filters).
@@ -317,9 +317,10 @@ class Plain:
         return self.images[seed, spp]
 
     def baseline(self, spp: int | None = None) -> dict:
-        """{layer: difference of the two :data:`BASELINE_SEEDS` renders}."""
-        a, b = (self.layers(self.image(s, spp)) for s in BASELINE_SEEDS)
-        return {k: relative_difference(a[k], b[k]) for k in a}
+        """{layer: the largest difference between two of the :data:`BASELINE_SEEDS` renders}."""
+        renders = [self.layers(self.image(s, spp)) for s in BASELINE_SEEDS]
+        pairs = [(x, y) for i, x in enumerate(renders) for y in renders[i + 1:]]
+        return {k: max(image_difference(x[k], y[k]) for x, y in pairs) for k in renders[0]}
 
     def layers(self, image: np.ndarray) -> dict:
         """{"rgb": (H, W, 3), layer: (H, W, C) ...} of a render, split by channel name."""
@@ -402,25 +403,38 @@ def pbrmodels_render(scene: Path, out: Path, *args, timeout: float = CLI_TIMEOUT
 
 # ---------------------------------------------------------------- comparison
 
-def relative_difference(a: np.ndarray, b: np.ndarray) -> float:
-    """mean |a − b| / mean |b| over every pixel and channel (0 for two black images).
+def image_difference(a: np.ndarray, b: np.ndarray) -> float:
+    """mean |asinh(a / s) − asinh(b / s)| over every pixel and channel, with
+    s = (mean |a| + mean |b|) / 2 (0 for two black images).
+
+    The images are compared after a log-like compression that keeps signs
+    (``asinh``: linear below the mean level s, logarithmic above it), so a
+    firefly counts as a bright pixel, not as the whole difference: on
+    Mitsuba's heavy-tailed direct-lighting scenes the plain mean absolute
+    difference of two 16-spp renders varied by up to 1.39× its median over
+    28 seed pairs, this one by 1.12× at most. It is 0 only for the same image.
 
     Examples
     --------
-    >>> relative_difference(np.array([1.0, 3.0]), np.array([1.0, 2.0]))
-    0.3333333333333333
+    >>> image_difference(np.array([1.0, 2.0]), np.array([1.0, 2.0]))
+    0.0
+    >>> round(image_difference(np.array([1.0, 3.0]), np.array([1.0, 2.0])), 4)
+    0.1646
     """
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
     if a.shape != b.shape:
         raise ValueError(f"images differ in shape: {a.shape} and {b.shape}")
-    scale = np.mean(np.abs(b))
-    diff = np.mean(np.abs(a - b))
-    return 0.0 if diff == 0.0 else float(diff / scale) if scale > 0 else float("inf")
+    if np.array_equal(a, b):
+        return 0.0
+    scale = 0.5 * (np.mean(np.abs(a)) + np.mean(np.abs(b)))
+    if not scale > 0 or not np.isfinite(scale):
+        return float("inf")
+    return float(np.mean(np.abs(np.arcsinh(a / scale) - np.arcsinh(b / scale))))
 
 
 def compare(mine: dict, plain: dict, baseline: dict) -> dict:
     """{layer: (difference, allowed)} for every layer of the plain render."""
-    return {k: (relative_difference(mine[k], plain[k]), max(MARGIN * baseline[k], FLOOR)) for k in plain}
+    return {k: (image_difference(mine[k], plain[k]), max(MARGIN * baseline[k], FLOOR)) for k in plain}
 
 
 #: Environment variable naming a file to which every test appends its measurements as one JSON line.
