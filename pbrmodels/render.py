@@ -165,9 +165,20 @@ def _at_least_two_threads() -> None:
 #: The mesh plugins that read a file and compute the vertex normals it lacks (by class name).
 MESH_FILE_LOADERS = ("PLYMesh", "OBJMesh", "SerializedMesh")
 
-#: Largest difference between Mitsuba's vertex normals and :func:`reproducible_vertex_normals`'
-#: for them to count as computed by Mitsuba (its own results differ by ~2e-7 from load to load).
-NORMALS_TOLERANCE = 1e-5
+def _read_from_files(mesh) -> bool:
+    """Whether Mitsuba read ``mesh`` from a file (:data:`MESH_FILE_LOADERS`), or merged it
+    at load from meshes that share a material (a ``Mesh`` named ``"a.ply + b.ply + ..."``)."""
+    name = mesh.class_name()
+    if name in MESH_FILE_LOADERS:
+        return True
+    merged = re.search(r'name = "([^"]*)"', str(mesh)) if name == "Mesh" else None
+    return bool(merged and " + " in merged.group(1))
+
+
+#: Largest difference between a vertex normal Mitsuba loaded and :func:`angle_weighted_normals`'
+#: for it to count as computed by Mitsuba (its own results differ by ~2e-7 from load to load, and
+#: from ours by at most 1.8e-7 on a 318 k-triangle mesh).
+NORMALS_TOLERANCE = 1e-6
 
 
 def reproducible_vertex_normals(scene) -> int:
@@ -179,19 +190,20 @@ def reproducible_vertex_normals(scene) -> int:
     without normals, a ``serialized`` shape without them) by the angle
     weighting of Thürmer & Wüthrich (1998), summed over the triangles with
     atomic additions from several threads: their last bits differ from load
-    to load. :func:`pbrmodels.normals.vertex_normals` (``"angle"``, the same
-    weighting, in a fixed order) gives the same normals to about 1e-7,
-    always bit for bit the same. A mesh whose loaded normals agree with it
-    within :data:`NORMALS_TOLERANCE` gets it; normals stored in the file
-    differ from it by more and are kept (and a file's normals that happen to
-    agree become the reproducible ones, a change below 1e-5). Only meshes
-    read from files (:data:`MESH_FILE_LOADERS`) are looked at, those inside
-    shape groups too (every one :func:`mitsuba.traverse` reaches); an
-    in-memory ``mi.Mesh`` keeps the normals it was given.
+    to load. :func:`angle_weighted_normals` (the same steps, summed in a
+    fixed order) gives the same normals to about 2e-7, always bit for bit
+    the same. Each vertex whose loaded normal agrees with it within
+    :data:`NORMALS_TOLERANCE` gets it; normals stored in the file differ
+    from it by more and are kept (and a stored normal that happens to agree
+    becomes the reproducible one, a change below 1e-6: 11 % of the vertices of
+    Mitsuba's lego tutorial scene, whose stored normals are this weighting's). Only meshes read
+    from files (:data:`MESH_FILE_LOADERS`) are looked at, and those Mitsuba
+    merged from them at load (one mesh per material, possibly mixing both
+    kinds of normals), those inside shape groups too (every one
+    :func:`mitsuba.traverse` reaches); an in-memory ``mi.Mesh`` keeps the
+    normals it was given.
     """
     import mitsuba as mi
-
-    from pbrmodels.normals import vertex_normals
 
     if not mi.variant() or mi.variant().startswith("scalar"):
         return 0  # a scalar variant computes them in one sequential loop
@@ -199,26 +211,54 @@ def reproducible_vertex_normals(scene) -> int:
     suffix = "vertex_normals"
     changed = []
     for key in [k for k in params.keys() if k.endswith(suffix)]:
-        if params.properties[key][2].class_name() not in MESH_FILE_LOADERS:
+        if not _read_from_files(params.properties[key][2]):
             continue  # an in-memory mesh or a shape's own (rectangle, cube): normals as given
         prefix = key[: -len(suffix)]
-        loaded = np.array(params[key], dtype=np.float32)
+        loaded = np.array(params[key], dtype=np.float32).reshape(-1, 3)
         if loaded.size == 0 or prefix + "vertex_positions" not in params or prefix + "faces" not in params:
             continue  # face normals: nothing stored per vertex
         positions = np.array(params[prefix + "vertex_positions"], dtype=np.float32).reshape(-1, 3)
         faces = np.array(params[prefix + "faces"], dtype=np.int64).reshape(-1, 3)
-        if len(faces) == 0 or loaded.size != positions.size:
+        if len(faces) == 0 or loaded.shape != positions.shape:
             continue
-        fixed = vertex_normals(positions, faces, "angle").astype(np.float32).ravel()
-        finite = np.isfinite(loaded)
-        fixed = np.where(finite, fixed, loaded)  # Mitsuba's NaN at a vertex whose normals cancel stays
-        difference = np.abs(fixed[finite] - loaded[finite])
-        if difference.max(initial=0.0) <= NORMALS_TOLERANCE and not np.array_equal(fixed[finite], loaded[finite]):
-            params[key] = mi.Float(fixed)
+        fixed = angle_weighted_normals(positions, faces).astype(np.float32)
+        # per vertex: computed by Mitsuba (agrees to ~1e-7) -> ours; stored in the file -> kept
+        computed = np.all(np.abs(fixed - loaded) <= NORMALS_TOLERANCE, axis=1)  # NaN (Mitsuba's too): kept
+        fixed = np.where(computed[:, None], fixed, loaded)
+        if not np.array_equal(fixed, loaded, equal_nan=True):
+            params[key] = mi.Float(fixed.ravel())
             changed.append(key)
     if changed:
         params.update()
     return len(changed)
+
+
+def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Vertex normals as Mitsuba's ``Mesh::recompute_vertex_normals`` computes
+    them (JIT variants), in a fixed order: each triangle's unit normal
+    weighted by its angle at the vertex, ``acos(d0 · d1)`` of the unit edge
+    vectors (Thürmer & Wüthrich 1998), in float32 as Mitsuba computes them,
+    summed per vertex in face order in float64 (:func:`numpy.bincount`)
+    and normalized. A degenerate triangle
+    makes its vertices' normals NaN, as in Mitsuba. The same weighting as
+    :func:`pbrmodels.normals.vertex_normals` (``"angle"``, which skips
+    degenerate triangles), in a form 2.5 × faster on large meshes.
+    """
+    p = np.asarray(positions, np.float32)  # Mitsuba's steps in its float32, only the sums in float64
+    faces = np.asarray(faces, np.int64)
+    corners = [p[faces[:, k]] for k in range(3)]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+        unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+        total = np.zeros(p.shape, np.float64)
+        for k in range(3):
+            d0, d1 = corners[(k + 1) % 3] - corners[k], corners[(k + 2) % 3] - corners[k]
+            d0 /= np.linalg.norm(d0, axis=1, keepdims=True)
+            d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
+            weighted = unit * np.arccos(np.clip(np.einsum("ij,ij->i", d0, d1), -1.0, 1.0))[:, None]
+            for c in range(3):
+                total[:, c] += np.bincount(faces[:, k], weighted[:, c], minlength=len(p))
+        return total / np.linalg.norm(total, axis=1, keepdims=True)
 
 
 def load_integrator(spec):
