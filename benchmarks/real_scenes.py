@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     ids = [s for s in harness.scene_ids(corpora) if not args.match or any(m in s for m in args.match)]
     external = [c.source for c in corpora if c.name not in ("real_scenes", "mitsuba")]
     print(f"real scenes: {len(ids)} scene files; external corpus: {'; '.join(external) or 'none'}; {timing.load()}")
-    rows, totals, failed, refused = [], {"plain": 0.0, "pbrmodels": 0.0}, [], []
+    rows, totals, failed, refused, path = [], {"plain": 0.0, "pbrmodels": 0.0}, [], [], None
     with tempfile.TemporaryDirectory(prefix="real-scenes-bench-") as tmp:
         folders = harness.prepare(corpora, Path(tmp) / "corpus")
         for scene_id in ids:
@@ -96,20 +96,27 @@ def main(argv=None) -> int:
             rows.append([scene_id, len(harness.features(path)), spp, f"{plain:.1f}", f"{mine:.1f}",
                          f"{mine / plain:.2f}"])
             print(" | ".join(map(str, rows[-1])), flush=True)
-    rows.append([f"total ({len(rows)} scenes)", "", "", f"{totals['plain']:.1f}", f"{totals['pbrmodels']:.1f}",
-                 f"{totals['pbrmodels'] / max(totals['plain'], 1e-9):.2f}"])
-    print(" | ".join(map(str, rows[-1])))
+            path = _write(rows, totals, refused, failed, args)  # after every scene: a long run leaves its table
+    print(" | ".join(map(str, _total(rows, totals))))
+    print(f"wrote {path}")
+    return 0
+
+
+def _total(rows, totals) -> list:
+    return [f"total ({len(rows)} scenes)", "", "", f"{totals['plain']:.1f}", f"{totals['pbrmodels']:.1f}",
+            f"{totals['pbrmodels'] / max(totals['plain'], 1e-9):.2f}"]
+
+
+def _write(rows, totals, refused, failed, args):
     note = (f"Medians of {args.repeat} alternating round(s) after one untimed run each, wall seconds of one "
             "process each (interpreter start, imports, scene load, kernels, render, EXR). "
             f"Scenes plain Mitsuba cannot render in {harness.VARIANT} (not timed): {len(refused)}. "
             f"pbrmodels render failed on: {', '.join(failed) or 'none'}.")
     match = "".join(f" {m}" for m in args.match)
-    path = timing.write_table("real_scenes", ["scene", "plugins", "spp", "plain Mitsuba (s)", "pbrmodels render (s)",
-                                              "ratio"], rows,
+    return timing.write_table("real_scenes", ["scene", "plugins", "spp", "plain Mitsuba (s)", "pbrmodels render (s)",
+                                              "ratio"], rows + [_total(rows, totals)],
                               command=f"benchmarks/real_scenes.py --repeat {args.repeat}"
                                       + (f" --match{match}" if match else ""), note=note)
-    print(f"wrote {path}")
-    return 0
 
 
 if __name__ == "__main__":

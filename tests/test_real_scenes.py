@@ -1,7 +1,7 @@
 """Real scenes, written by others: every scene of the corpus that plain
 Mitsuba renders in llvm_ad_rgb, ``pbrmodels render`` renders too, and its
-image differs from ``mi.render``'s at the same spp no more than two plain
-renders with different seeds differ (:mod:`real_scenes.harness`).
+image differs from ``mi.render``'s at the same spp no more than plain
+renders with other seeds differ among themselves (:mod:`real_scenes.harness`).
 
 Each scene is rendered three ways, each a ``pbrmodels render`` subprocess
 under a timeout (a hang fails): in-process at the scene's spp; on a
@@ -205,7 +205,7 @@ def _renders_as_mitsuba_does(scene_id, mode, corpus_folders, tmp_path, request, 
     record("spp", meta["spp"])
     record("passes", meta["passes"])
     worse = {k: v for k, v in verdict.items() if not v[0] <= v[1]}
-    assert not worse, (f"differs from mi.render (seed 0, {spp} spp) more than two plain renders "
-                       f"(seeds {BASELINE_SEEDS}) × {MARGIN}: " +
+    assert not worse, (f"differs from mi.render (seed 0, {spp} spp) more than {MARGIN} × the largest "
+                       f"difference of plain renders with seeds {BASELINE_SEEDS}: " +
                        ", ".join(f"{k} {d:.4g} > {a:.4g}" for k, (d, a) in worse.items()) +
                        f"; {meta['passes']} passes of {meta.get('pass_spp')} spp")
