@@ -170,6 +170,46 @@ class PassPlan:
             yield Pass(k, pass_seed(self.seed, k), spp)
 
 
+@dataclass(frozen=True)
+class SizedPlan:
+    """Passes of the given ``sizes`` (samples per pixel, in order), seeds
+    from ``seed``: pass k is ``Pass(k, pass_seed(seed, k), sizes[k])``.
+
+    Examples
+    --------
+    >>> plan = SizedPlan(seed=0, sizes=(4, 9, 25))
+    >>> [p.spp for p in plan.passes()], plan.count, plan.max_spp, plan.pass_spp
+    ([4, 9, 25], 3, 38, 4)
+    """
+
+    seed: int
+    sizes: tuple
+
+    def __post_init__(self):
+        if not self.sizes or any(isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v <= 0
+                                 for v in self.sizes):
+            raise UserError(f"sizes must be positive integers, got {self.sizes!r}")
+
+    @property
+    def count(self) -> int:
+        """The number of passes if none stops the render early."""
+        return len(self.sizes)
+
+    @property
+    def max_spp(self) -> int:
+        """The samples per pixel of the whole plan."""
+        return int(sum(self.sizes))
+
+    @property
+    def pass_spp(self) -> int:
+        """The first (smallest) pass."""
+        return int(self.sizes[0])
+
+    def passes(self) -> Iterator[Pass]:
+        for k, spp in enumerate(self.sizes):
+            yield Pass(k, pass_seed(self.seed, k), int(spp))
+
+
 def pass_spp_for(max_spp: int, pixels: int, *, passes: int = DEFAULT_PASSES,
                  pass_samples: int | None = None) -> int:
     """Samples per pixel of each pass: at most ``pass_samples`` (default
@@ -211,10 +251,6 @@ SAMPLER_COUNTS = {
 }
 
 
-#: A structured sampler's target-error render plans about this many passes (or more, smaller
-#: ones where a pass would exceed :data:`PASS_SAMPLES`): fewer, larger patterns keep more structure.
-STRUCTURED_PASSES = 16
-
 #: The smallest pass of a structured sampler: 2 × 2 strata (a pass of 1 sample has no strata).
 STRUCTURED_MIN_SPP = 4
 
@@ -250,6 +286,60 @@ def structured_pass_spp(own_count, wanted: int) -> int:
         else:
             high = mid
     return int(own_count(low))
+
+
+#: A structured sampler's target-error pass is at least this many times the one before: the
+#: merged image is then dominated by its largest patterns (the last pass is about half of it).
+STRUCTURED_GROWTH = 2
+
+
+def geometric_pass_sizes(own_count, total: int, *, first: int = STRUCTURED_MIN_SPP,
+                         largest: int | None = None, growth: int = STRUCTURED_GROWTH) -> tuple:
+    """Pass sizes of a structured sampler's target-error render: whole
+    patterns (``own_count(n)`` is what the sampler makes of n) that grow
+    geometrically, each the sampler's smallest count at least ``growth``
+    times the one before, from its smallest count at least ``first``, none
+    above ``largest`` (a pass's memory bound; then passes of its largest
+    count at most ``largest`` repeat), in all at most ``total`` samples per
+    pixel: once the next pass no longer fits, the rest is filled with the
+    largest patterns that do (none smaller than the first pass).
+
+    Independent replicas of one pattern, merged, are noisier than one
+    pattern of all their samples (randomized quasi-Monte Carlo): with
+    sizes growing geometrically the last passes carry most of the samples,
+    so the merge is closer to one large pattern than equal passes are.
+    The fill passes are at least 1/``growth`` of the last grown pass: small
+    replicas at the end would add their noise for few samples.
+
+    Examples
+    --------
+    >>> squares = lambda n: int(np.ceil(np.sqrt(n))) ** 2
+    >>> geometric_pass_sizes(squares, 256)
+    (4, 9, 25, 64, 144)
+    >>> geometric_pass_sizes(lambda n: 4 ** max(1, int(np.ceil(np.log(n) / np.log(4)))), 64)
+    (4, 16, 16, 16)
+    >>> geometric_pass_sizes(squares, 64, largest=16)
+    (4, 9, 16, 16, 16)
+    """
+    total = max(1, int(total))
+    size = int(own_count(max(1, int(first))))
+    cap = structured_pass_spp(own_count, largest) if largest else None
+    if cap is not None:
+        size = min(size, cap)
+    smallest, sizes, done = size, [], 0
+    while done + size <= total:
+        sizes.append(size)
+        done += size
+        grown = int(own_count(growth * size))
+        size = grown if cap is None else min(grown, cap)
+    floor = max(smallest, sizes[-1] // growth) if sizes else smallest
+    while total - done >= floor:  # the rest: the largest whole patterns that fit, none small
+        fill = structured_pass_spp(own_count, total - done)
+        if fill > total - done or fill < floor:
+            break
+        sizes.append(fill)
+        done += fill
+    return tuple(sizes) if sizes else (smallest,)
 
 
 # ---------------------------------------------------------------- the sums

@@ -44,7 +44,12 @@ Without a target error or time limit their render is therefore one pass at
 the full spp, exactly ``mi.render(scene, spp=spp, seed=seed)`` (at the count
 Mitsuba rounds spp to: a square for ``stratified``, a power of four for
 ``ldsampler`` ...); with one, every pass is a whole pattern of one of the
-sampler's own counts, and the metadata's ``pass_structure`` says which.
+sampler's own counts, growing geometrically (each at least twice the one
+before) so that the merge is dominated by its largest patterns, and the
+metadata's ``pass_structure`` and ``pass_sizes`` say which. Such a render is
+a set of independent replicas of the pattern, merged by spp: noisier than one
+pattern of the same total spp (randomized quasi-Monte Carlo), less so than
+equal small passes.
 """
 
 from __future__ import annotations
@@ -61,8 +66,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbrmodels.convergence import (DEFAULT_MAX_SPP, DEFAULT_PASSES, ERROR_STATISTIC, SAMPLER_COUNTS,
-                                   STRUCTURED_MIN_SPP, STRUCTURED_PASSES, STRUCTURED_SAMPLERS, TARGET_PASSES, Pass, PassPlan, PassSums, StoppingRule,
-                                   pass_seed, pass_spp_for, structured_pass_spp)
+                                   STRUCTURED_MIN_SPP, STRUCTURED_SAMPLERS, TARGET_PASSES, Pass, PassPlan, PassSums, SizedPlan,
+                                   StoppingRule, geometric_pass_sizes, pass_seed, pass_spp_for, structured_pass_spp)
 from pbrmodels.errors import UserError
 from pbrmodels import limits
 from pbrmodels.limits import check_render
@@ -558,18 +563,19 @@ def _sampler_name(sampler) -> str:
 
 
 def _structured_plan(sampler, name: str, seed: int, total: int, pixels: int, *, single: bool,
-                     pass_spp: int | None) -> tuple[PassPlan, str]:
+                     pass_spp: int | None) -> tuple[PassPlan | SizedPlan, str]:
     """The plan of a structured sampler (:data:`~pbrmodels.convergence.STRUCTURED_SAMPLERS`)
     and the sentence that says how it keeps the sampler's structure.
 
     Without a target error or time limit (``single``) it is one pass of the
     count ``mi.render(spp=total)`` draws, as Mitsuba renders it (unless that
-    is more than 2^32 samples in one call). Otherwise every pass is one of
-    the sampler's own counts (:func:`~pbrmodels.convergence.structured_pass_spp`)
-    at most ``pass_spp``, or else near total / :data:`~pbrmodels.convergence.STRUCTURED_PASSES`
-    and :data:`PASS_SAMPLES` samples a pass but at least
-    :data:`~pbrmodels.convergence.STRUCTURED_MIN_SPP` spp; the total is a
-    whole number of passes (rounded down, at least one)."""
+    is more than 2^32 samples in one call). With ``pass_spp``, every pass is
+    the sampler's own count at most ``pass_spp``
+    (:func:`~pbrmodels.convergence.structured_pass_spp`), the total a whole
+    number of passes. Otherwise the passes grow geometrically
+    (:func:`~pbrmodels.convergence.geometric_pass_sizes`): whole patterns,
+    each at least twice the one before, none above :data:`PASS_SAMPLES`
+    samples, at most ``total`` spp in all."""
     own = _sampler_counts(sampler)
     count = SAMPLER_COUNTS[name]
     if single:
@@ -577,13 +583,18 @@ def _structured_plan(sampler, name: str, seed: int, total: int, pixels: int, *, 
         if pixels * total <= limits.MAX_WAVEFRONT:
             return (PassPlan(seed=seed, pass_spp=total, max_spp=total),
                     f"one pass of {total} spp: the {name} sampler's whole pattern, as mi.render draws it")
-    wanted = pass_spp or max(STRUCTURED_MIN_SPP, pass_spp_for(total, pixels, passes=STRUCTURED_PASSES,
-                                                              pass_samples=PASS_SAMPLES))
-    size = structured_pass_spp(own, wanted)
-    total = max(size, total // size * size)
-    return (PassPlan(seed=seed, pass_spp=size, max_spp=total),
-            f"passes of {size} spp, each a whole {name} pattern ({count}) with its own seed: "
-            "independent randomized replications, whose spread is the error estimate")
+    if pass_spp is not None:
+        size = structured_pass_spp(own, pass_spp)
+        total = max(size, total // size * size)
+        return (PassPlan(seed=seed, pass_spp=size, max_spp=total),
+                f"passes of {size} spp, each a whole {name} pattern ({count}) with its own seed: "
+                "independent randomized replications, whose spread is the error estimate")
+    sizes = geometric_pass_sizes(own, total, first=STRUCTURED_MIN_SPP,
+                                 largest=max(STRUCTURED_MIN_SPP, PASS_SAMPLES // max(1, pixels)))
+    shown = ", ".join(map(str, sizes[:6])) + (", ..." if len(sizes) > 6 else "")
+    return (SizedPlan(seed=seed, sizes=sizes),
+            f"passes growing from {sizes[0]} spp ({shown}), each a whole {name} pattern ({count}) with its "
+            "own seed, at least twice the one before: independent randomized replications, merged by spp")
 
 
 def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
@@ -723,5 +734,7 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
         "sampler": structured or _sampler_name(sampler),
         "pass_structure": structure,
     })
+    if structured is not None:  # pass k drew pass_sizes[k] spp with seed pass_seed(seed, k)
+        metadata["pass_sizes"] = [p.spp for p, _ in zip(plan.passes(), range(sums.passes))]
     return Converged(image, None if stderr is None else stderr.astype(np.float32), metadata)
 

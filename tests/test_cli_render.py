@@ -180,5 +180,6 @@ def test10_structured_sampler_says_how_its_passes_keep_the_pattern(tmp_path, cap
     code, text, err = run(capsys, scene, "--target-error", "0.0001", "--max-spp", 64, "--out", tmp_path / "te.exr")
     assert code == 0, err
     meta = read_exr(tmp_path / "te.exr")[2]
-    assert meta["pass_spp"] == 4 and meta["spp"] == 64 and meta["sampler"] == "ldsampler"
-    assert "ldsampler sampler: passes of 4 spp, each a whole ldsampler pattern (a power of four)" in text
+    assert meta["pass_sizes"] == [4, 16, 16, 16] and meta["spp"] == 52 and meta["sampler"] == "ldsampler"
+    assert ("ldsampler sampler: passes growing from 4 spp (4, 16, 16, 16), each a whole ldsampler pattern "
+            "(a power of four)") in text

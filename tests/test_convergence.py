@@ -70,6 +70,27 @@ def test02_sums_give_the_mean_and_its_standard_error():
     assert one.stderr is None and math.isnan(one.error())
 
 
+@pytest.mark.parametrize("alpha", [1.0, 1.5, 2.0])
+def test02a_unequal_passes_estimate_the_error_of_their_merge(alpha):
+    # Geometric passes (a structured sampler's target-error plan): Var X_k = c / s_k^alpha. With
+    # independent samples (alpha = 1) the estimate is unbiased for the error of the spp-weighted
+    # merge; when the pattern converges faster (stratified, QMC: alpha > 1) small passes carry more
+    # noise per sample than large ones and it errs on the safe side (over, never under).
+    rng = np.random.default_rng(1)
+    sizes = np.array([4, 9, 25, 64, 144], dtype=float)
+    w = sizes / sizes.sum()
+    variance = 2.0 / sizes ** alpha
+    true = float(np.sum(w ** 2 * variance))  # Var of Σ w_k X_k
+    sums = PassSums()
+    for s, v in zip(sizes, variance):
+        sums.add(rng.normal(1.0, np.sqrt(v), size=(200, 200, 3)), int(s))
+    estimated = float(np.mean(sums.stderr ** 2))
+    if alpha == 1.0:
+        assert estimated == pytest.approx(true, rel=0.03)
+    else:
+        assert 1.2 * true < estimated
+
+
 def test02b_fireflies_cannot_hide_in_the_statistic():
     mean = np.ones((100, 100, 3))
     se = np.full_like(mean, 0.001)
@@ -340,16 +361,23 @@ def test11_fixed_spp_is_one_render_of_the_whole_pattern(llvm, sampled_scene, sam
     assert rmse(ours.image, plain[1]) <= 1.05 * rmse(plain[0], plain[1])
 
 
-@pytest.mark.parametrize("sampler, sizes", [("ldsampler", {4, 16, 64}), ("stratified", {1, 4, 9, 16}),
-                                            ("orthogonal", {4, 9, 25})])
+@pytest.mark.parametrize("sampler, sizes", [("ldsampler", [4, 16, 64]), ("stratified", [4, 9, 25, 64]),
+                                            ("orthogonal", [4, 9, 25, 49, 25])])
 def test12_target_error_passes_are_whole_patterns(llvm, sampled_scene, sampler, sizes):
     import mitsuba as mi
 
     options = {"target_error": 0.001, "max_spp": 128, "seed": 3}  # unreachable: all 128 spp (or fewer) are drawn
     ours = render_converged(sampled_scene, parameters={"sampler": sampler}, **options)
     meta = ours.metadata
-    assert meta["pass_spp"] in sizes and meta["spp"] == meta["passes"] * meta["pass_spp"] <= 128
-    assert meta["passes"] >= 4 and "each a whole" in meta["pass_structure"] and meta["stopped"] == "max_spp"
+    # whole patterns growing geometrically (each the sampler's smallest count >= twice the one before),
+    # then the largest that fit (at least half the last grown one)
+    assert meta["pass_sizes"] == sizes and meta["spp"] == sum(sizes) <= 128 and meta["passes"] == len(sizes)
+    assert meta["pass_spp"] == 4 and "each a whole" in meta["pass_structure"] and meta["stopped"] == "max_spp"
+    # the image is the spp-weighted merge of plain mi.render passes with the seeds pass_seed(seed, k)
+    scene = mi.load_file(str(sampled_scene), sampler=sampler)
+    merged = sum(s * np.array(mi.render(scene, spp=s, seed=pass_seed(3, k)), np.float64)
+                 for k, s in enumerate(sizes)) / sum(sizes)
+    assert np.allclose(ours.image, merged, rtol=1e-5, atol=1e-6)
     # Strata kept: closer to the truth than `independent` at the same spp (measured 0.0074-0.0088
     # against 0.0107 at 256 spp on a 48x32 film; the truth here is a 2048-spp render).
     truth = np.array(mi.render(mi.load_file(str(sampled_scene)), spp=2048, seed=99))
