@@ -64,7 +64,7 @@ def scene_files(path: str | os.PathLike, parameters: dict | None = None) -> Scen
     """The :class:`SceneFiles` of the XML scene at ``path`` (see the module
     docstring). Missing referenced files are left out: loading the scene
     reports them as Mitsuba would."""
-    top = Path(path).resolve()
+    top = _absolute(path)
     if not top.is_file():
         raise UserError(f"no such scene file: {str(path)!r}")
     found: dict[Path, bytes] = {}
@@ -102,7 +102,7 @@ def _collect(xml: Path, top_dir: Path, parameters: dict, found: dict, folders: l
     for element in tree.iter():
         if element.tag == "path" and element.get("value"):
             folder = Path(substituted(element.get("value")))
-            folder = (folder if folder.is_absolute() else xml.parent / folder).resolve()
+            folder = _absolute(folder if folder.is_absolute() else xml.parent / folder)
             if folder.is_dir() and folder not in folders:
                 folders.append(folder)  # a missing one: the worker reports it as Mitsuba would here
             continue
@@ -123,6 +123,19 @@ def _collect(xml: Path, top_dir: Path, parameters: dict, found: dict, folders: l
             found[target] = target.read_bytes()
 
 
+def _absolute(path: str | os.PathLike) -> Path:
+    """``path`` made absolute and normalized as written (``a/./b``, ``a/x/../b`` → ``a/b``),
+    symbolic links kept: a file reached through a linked folder ships at the place the scene
+    names it, relative to the scene, not where the link points.
+
+    Examples
+    --------
+    >>> _absolute("/data/scene/./meshes/../meshes/a.ply").as_posix()
+    '/data/scene/meshes/a.ply'
+    """
+    return Path(os.path.normpath(os.path.abspath(path)))
+
+
 def _resolve(name: str, here: Path, top_dir: Path, folders: list | tuple = ()) -> Path | None:
     """Where Mitsuba's file resolver would find ``name``: as given if
     absolute, else beside the referencing file, in the ``<path>`` folders
@@ -132,7 +145,7 @@ def _resolve(name: str, here: Path, top_dir: Path, folders: list | tuple = ()) -
         [here / candidate, *(f / candidate for f in reversed(folders)), top_dir / candidate]
     for path in places:
         if path.is_file():
-            return path.resolve()
+            return _absolute(path)
     return None
 
 
@@ -148,7 +161,7 @@ def check_scene_integrators(path: str | os.PathLike, parameters: dict | None = N
     """
     from pbrmodels import limits
 
-    top = Path(path).resolve()
+    top = _absolute(path)
     given = {str(k): str(v) for k, v in (parameters or {}).items()}
     seen: set[Path] = set()
     folders: list[Path] = []
@@ -166,7 +179,7 @@ def check_scene_integrators(path: str | os.PathLike, parameters: dict | None = N
         for element in tree.iter():
             if element.tag == "path" and element.get("value"):
                 folder = Path(_PARAMETER.sub(lambda m: values.get(m.group(1), m.group(0)), element.get("value")))
-                folders.append((folder if folder.is_absolute() else xml.parent / folder).resolve())
+                folders.append(_absolute(folder if folder.is_absolute() else xml.parent / folder))
             elif element.tag == "include" and element.get("filename"):
                 name = _PARAMETER.sub(lambda m: values.get(m.group(1), m.group(0)), element.get("filename"))
                 target = _resolve(name, xml.parent, top.parent, folders)

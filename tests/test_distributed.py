@@ -124,6 +124,31 @@ def test03b_path_folders_and_includes_reach_the_workers(llvm, cluster, tmp_path)
     assert same(here, there) and here.image.mean() > 0.1
 
 
+def test03c_a_symlinked_assets_folder_ships_where_the_scene_names_it(llvm, cluster, tmp_path):
+    # scene/meshes is a link to real/meshes: the mesh must reach the worker as scene/meshes/..., the
+    # place the scene names, not as real/meshes/... beside it (where the worker's Mitsuba finds nothing).
+    (tmp_path / "real" / "meshes").mkdir(parents=True)
+    (tmp_path / "real" / "meshes" / "ball.ply").write_bytes((DATA_SCENES / "meshes" / "sphere_6x8.ply").read_bytes())
+    (tmp_path / "scene").mkdir()
+    (tmp_path / "scene" / "meshes").symlink_to(tmp_path / "real" / "meshes", target_is_directory=True)
+    scene = tmp_path / "scene" / "s.xml"
+    scene.write_text("""<scene version="3.0.0">
+        <sensor type="perspective"><transform name="to_world"><lookat origin="0,0,4" target="0,0,0" up="0,1,0"/>
+            </transform><film type="hdrfilm"><integer name="width" value="12"/><integer name="height" value="8"/>
+            <rfilter type="box"/></film></sensor>
+        <shape type="ply"><string name="filename" value="meshes/ball.ply"/></shape>
+        <emitter type="constant"/></scene>""")
+    files = scene_files(scene)
+    assert set(files.files) == {"s.xml", "meshes/ball.ply"} and files.scene == "s.xml"
+    shipped = files.materialize(tmp_path / "elsewhere")
+    assert (shipped.parent / "meshes" / "ball.ply").is_file()
+    assert (shipped.parent / "meshes" / "ball.ply").read_bytes() == (tmp_path / "real/meshes/ball.ply").read_bytes()
+    options = {"integrator": {"type": "direct"}, "spp": 4, "seed": 1}
+    here = render_converged(scene, **options)
+    there = render_converged(scene, executor=cluster, **options)
+    assert same(here, there) and here.image.mean() > 0.1
+
+
 # ---------------------------------------------------------------- test04: the command line
 
 def test04_cli_render_on_a_scheduler_equals_in_process(llvm, cluster, tmp_path, capsys):
