@@ -145,6 +145,26 @@ def record(record_property, request):
     return Record(request.node.name, record_property)
 
 
+def plan_sizes(meta: dict) -> list:
+    """The spp of each pass a render drew: its ``pass_sizes`` (structured samplers), else equal passes
+    of ``pass_spp`` with the last one trimmed (:class:`pbrmodels.convergence.PassPlan`)."""
+    if "pass_sizes" in meta:
+        return list(meta["pass_sizes"])
+    n, size = meta["passes"], meta["pass_spp"]
+    return [size] * (n - 1) + [meta["spp"] - size * (n - 1)]
+
+
+def plain_merge(reference, sizes: list, seed: int) -> np.ndarray:
+    """Σ n_k mi.render(spp=n_k, seed=pass_seed(seed, k)) / Σ n_k, in float64 and pass order, as float32."""
+    import mitsuba as mi
+
+    from pbrmodels.convergence import pass_seed
+
+    total = sum(n * np.array(mi.render(reference.scene, spp=n, seed=pass_seed(seed, k)), np.float64)
+                for k, n in enumerate(sizes))
+    return (total / sum(sizes)).astype(np.float32)
+
+
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("scene_id", SCENES)
 def test01_renders_as_mitsuba_does(scene_id, mode, corpus_folders, tmp_path, request, record):
@@ -193,7 +213,23 @@ def _renders_as_mitsuba_does(scene_id, mode, corpus_folders, tmp_path, request, 
     # -------------------------------------------------- the same image as mi.render, up to the noise
     ours = reference.layers(reference.image(0, spp))
     assert set(mine) == set(ours), f"layers {sorted(mine)} against Mitsuba's {sorted(ours)}"
-    verdict = compare(mine, ours, reference.baseline(spp))
+    if mode == "target-error":
+        # a set of passes (replicas, for a structured sampler): the spp-weighted merge of plain mi.render
+        # passes of the plan its metadata records, and no farther from one plain render at the same spp
+        # than plain merges of that plan with other base seeds are (docs/topics/real-scenes.md)
+        sizes = plan_sizes(meta)
+        assert sum(sizes) == meta["spp"] and len(sizes) == meta["passes"], (sizes, meta["spp"], meta["passes"])
+        same = reference.layers(plain_merge(reference, sizes, meta["seed"]))
+        for k in ours:
+            scale = max(float(np.max(np.abs(same[k]))), 1.0)
+            assert np.allclose(mine[k], same[k], rtol=1e-5, atol=1e-6 * scale), \
+                f"{k}: not the merge of plain mi.render passes {sizes} (seeds pass_seed({meta['seed']}, k))"
+        merges = [reference.layers(plain_merge(reference, sizes, s)) for s in BASELINE_SEEDS]
+        baseline = {k: max(harness.image_difference(m[k], ours[k]) for m in merges) for k in ours}
+        record("pass_sizes", sizes)
+    else:
+        baseline = reference.baseline(spp)
+    verdict = compare(mine, ours, baseline)
     record("difference", {k: round(v[0], 5) for k, v in verdict.items()})
     record("allowed", {k: round(v[1], 5) for k, v in verdict.items()})
     record("plain_seconds", round(reference.seconds.get("load+render", 0.0), 2))
@@ -205,7 +241,9 @@ def _renders_as_mitsuba_does(scene_id, mode, corpus_folders, tmp_path, request, 
     record("spp", meta["spp"])
     record("passes", meta["passes"])
     worse = {k: v for k, v in verdict.items() if not v[0] <= v[1]}
+    against = (f"plain merges of the same passes with base seeds {BASELINE_SEEDS}" if mode == "target-error"
+               else f"plain renders with seeds {BASELINE_SEEDS}")
     assert not worse, (f"differs from mi.render (seed 0, {spp} spp) more than {MARGIN} × the largest "
-                       f"difference of plain renders with seeds {BASELINE_SEEDS}: " +
+                       f"difference of {against}: " +
                        ", ".join(f"{k} {d:.4g} > {a:.4g}" for k, (d, a) in worse.items()) +
                        f"; {meta['passes']} passes of {meta.get('pass_spp')} spp")
