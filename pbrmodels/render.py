@@ -14,7 +14,15 @@ JIT variants accumulate samples into the film with atomic float additions;
 a wider filter (``gaussian``, the default) splats a sample into
 neighbouring pixels, which other threads write too, so the order of the
 additions, and the last bits of a pixel, vary from run to run. The scenes
-in ``data/scenes`` therefore use ``box``.
+in ``data/scenes`` therefore use ``box``. Loading is made reproducible too:
+Mitsuba computes the vertex normals of a mesh stored without them with
+parallel atomic additions, whose order, and so the normals' last bits,
+vary from load to load on large meshes (measured: 4 different results in 4
+processes for a 318 k-triangle PLY on 2 threads). Every scene loaded here
+gets those normals recomputed in a fixed order
+(:func:`reproducible_vertex_normals`), so every process that loads it
+renders the same pixels. Dr.Jit keeps its thread pool throughout: with one
+thread, reading an OpenEXR file deadlocks.
 
 Renders in passes: :func:`render_converged` renders a plan of passes
 (:mod:`pbrmodels.convergence`: independent seeds, at most
@@ -28,6 +36,20 @@ image is the same pixel for pixel either way. Pass 0 uses ``seed`` itself
 k > 0 a seed derived from (seed, k). :func:`render_scene` without progress
 is one ``mi.render`` call; with progress it is :func:`render_converged` of
 the fixed plan.
+
+Structured samplers (``stratified``, ``multijitter``, ``orthogonal``,
+``ldsampler``; :data:`~pbrmodels.convergence.STRUCTURED_SAMPLERS`) lose
+their pattern when a render is split into small passes with fresh seeds.
+Without a target error or time limit their render is therefore one pass at
+the full spp, exactly ``mi.render(scene, spp=spp, seed=seed)`` (at the count
+Mitsuba rounds spp to: a square for ``stratified``, a power of four for
+``ldsampler`` ...); with one, every pass is a whole pattern of one of the
+sampler's own counts, growing geometrically (each at least twice the one
+before) so that the merge is dominated by its largest patterns, and the
+metadata's ``pass_structure`` and ``pass_sizes`` say which. Such a render is
+a set of independent replicas of the pattern, merged by spp: noisier than one
+pattern of the same total spp (randomized quasi-Monte Carlo), less so than
+equal small passes.
 """
 
 from __future__ import annotations
@@ -43,8 +65,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbrmodels.convergence import (DEFAULT_MAX_SPP, DEFAULT_PASSES, ERROR_STATISTIC, TARGET_PASSES, Pass, PassPlan,
-                                   PassSums, StoppingRule, pass_seed, pass_spp_for)
+from pbrmodels.convergence import (DEFAULT_MAX_SPP, DEFAULT_PASSES, ERROR_STATISTIC, SAMPLER_COUNTS,
+                                   STRUCTURED_MIN_SPP, STRUCTURED_SAMPLERS, TARGET_PASSES, Pass, PassPlan, PassSums, SizedPlan,
+                                   StoppingRule, geometric_pass_sizes, pass_seed, pass_spp_for, structured_pass_spp)
 from pbrmodels.errors import UserError
 from pbrmodels import limits
 from pbrmodels.limits import check_render
@@ -54,7 +77,7 @@ from pbrmodels.progress import ProgressBar
 PASS_SAMPLES = 1 << 22
 
 __all__ = ["render_scene", "render_converged", "Converged", "PassRenderer", "SceneRecipe", "load_scene", "load_integrator",
-           "split_layers", "channel_names", "mitsuba_message", "pass_seed"]
+           "split_layers", "channel_names", "mitsuba_message", "pass_seed", "reproducible_vertex_normals"]
 
 _LOCATION = re.compile(r"\[[\w.]+:\d+\]\s*")
 
@@ -110,24 +133,144 @@ def load_scene(path: str | os.PathLike, parameters: dict | None = None):
     """Load a Mitsuba XML scene; ``parameters`` fill its ``$name`` defaults.
 
     Raises :class:`UserError` for a missing, unreadable or malformed file,
-    an unknown plugin, a bad plugin parameter or an unused ``parameters`` key.
+    an unknown plugin, a bad plugin parameter, an unused ``parameters`` key
+    or an integrator count beyond :data:`pbrmodels.limits.INTEGRATOR_COUNTS`.
+    The vertex normals Mitsuba computes are made reproducible
+    (:func:`reproducible_vertex_normals`).
     """
     import mitsuba as mi
+
+    from pbrmodels.scene_files import check_scene_integrators
 
     path = Path(path)
     if not path.is_file():
         raise UserError(f"no such scene file: {str(path)!r}")
     params = {str(k): str(v) for k, v in (parameters or {}).items()}
+    check_scene_integrators(path, params)
+    _at_least_two_threads()  # max_depth, shading_samples ... within pbrmodels.limits
     try:
-        return mi.load_file(str(path), **params)
+        scene = mi.load_file(str(path), **params)
     except Exception as error:  # noqa: BLE001 - Mitsuba raises RuntimeError with parser details
         raise UserError(f"cannot load scene {str(path)!r}: {mitsuba_message(error)}") from None
+    reproducible_vertex_normals(scene)
+    return scene
+
+
+def _at_least_two_threads() -> None:
+    """Dr.Jit's pool raised to :data:`pbrmodels.distributed.MIN_DRJIT_THREADS` if smaller (a
+    one-core machine's default): with one thread, reading an EXR file deadlocks."""
+    import drjit as dr
+
+    from pbrmodels.distributed import MIN_DRJIT_THREADS
+
+    if dr.thread_count() < MIN_DRJIT_THREADS:
+        dr.set_thread_count(MIN_DRJIT_THREADS)
+
+
+#: The mesh plugins that read a file and compute the vertex normals it lacks (by class name).
+MESH_FILE_LOADERS = ("PLYMesh", "OBJMesh", "SerializedMesh")
+
+def _read_from_files(mesh) -> bool:
+    """Whether Mitsuba read ``mesh`` from a file (:data:`MESH_FILE_LOADERS`), or merged it
+    at load from meshes that share a material (a ``Mesh`` named ``"a.ply + b.ply + ..."``)."""
+    name = mesh.class_name()
+    if name in MESH_FILE_LOADERS:
+        return True
+    merged = re.search(r'name = "([^"]*)"', str(mesh)) if name == "Mesh" else None
+    return bool(merged and " + " in merged.group(1))
+
+
+#: Largest difference between a vertex normal Mitsuba loaded and :func:`angle_weighted_normals`'
+#: for it to count as computed by Mitsuba (its own results differ by ~2e-7 from load to load, and
+#: from ours by at most 1.8e-7 on a 318 k-triangle mesh).
+NORMALS_TOLERANCE = 1e-6
+
+
+def reproducible_vertex_normals(scene) -> int:
+    """Replace the vertex normals Mitsuba computed for ``scene``'s meshes
+    with the same normals summed in a fixed order; returns how many meshes
+    changed.
+
+    Mitsuba computes the normals of a mesh stored without them (a PLY or OBJ
+    without normals, a ``serialized`` shape without them) by the angle
+    weighting of Thürmer & Wüthrich (1998), summed over the triangles with
+    atomic additions from several threads: their last bits differ from load
+    to load. :func:`angle_weighted_normals` (the same steps, summed in a
+    fixed order) gives the same normals to about 2e-7, always bit for bit
+    the same. Each vertex whose loaded normal agrees with it within
+    :data:`NORMALS_TOLERANCE` gets it; normals stored in the file differ
+    from it by more and are kept (and a stored normal that happens to agree
+    becomes the reproducible one, a change below 1e-6: 11 % of the vertices of
+    Mitsuba's lego tutorial scene, whose stored normals are this weighting's). Only meshes read
+    from files (:data:`MESH_FILE_LOADERS`) are looked at, and those Mitsuba
+    merged from them at load (one mesh per material, possibly mixing both
+    kinds of normals), those inside shape groups too (every one
+    :func:`mitsuba.traverse` reaches); an in-memory ``mi.Mesh`` keeps the
+    normals it was given.
+    """
+    import mitsuba as mi
+
+    if not mi.variant() or mi.variant().startswith("scalar"):
+        return 0  # a scalar variant computes them in one sequential loop
+    params = mi.traverse(scene)
+    suffix = "vertex_normals"
+    changed = []
+    for key in [k for k in params.keys() if k.endswith(suffix)]:
+        if not _read_from_files(params.properties[key][2]):
+            continue  # an in-memory mesh or a shape's own (rectangle, cube): normals as given
+        prefix = key[: -len(suffix)]
+        loaded = np.array(params[key], dtype=np.float32).reshape(-1, 3)
+        if loaded.size == 0 or prefix + "vertex_positions" not in params or prefix + "faces" not in params:
+            continue  # face normals: nothing stored per vertex
+        positions = np.array(params[prefix + "vertex_positions"], dtype=np.float32).reshape(-1, 3)
+        faces = np.array(params[prefix + "faces"], dtype=np.int64).reshape(-1, 3)
+        if len(faces) == 0 or loaded.shape != positions.shape:
+            continue
+        fixed = angle_weighted_normals(positions, faces).astype(np.float32)
+        # per vertex: computed by Mitsuba (agrees to ~1e-7) -> ours; stored in the file -> kept
+        computed = np.all(np.abs(fixed - loaded) <= NORMALS_TOLERANCE, axis=1)  # NaN (Mitsuba's too): kept
+        fixed = np.where(computed[:, None], fixed, loaded)
+        if not np.array_equal(fixed, loaded, equal_nan=True):
+            params[key] = mi.Float(fixed.ravel())
+            changed.append(key)
+    if changed:
+        params.update()
+    return len(changed)
+
+
+def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Vertex normals as Mitsuba's ``Mesh::recompute_vertex_normals`` computes
+    them (JIT variants), in a fixed order: each triangle's unit normal
+    weighted by its angle at the vertex, ``acos(d0 · d1)`` of the unit edge
+    vectors (Thürmer & Wüthrich 1998), in float32 as Mitsuba computes them,
+    summed per vertex in face order in float64 (:func:`numpy.bincount`)
+    and normalized. A degenerate triangle
+    makes its vertices' normals NaN, as in Mitsuba. The same weighting as
+    :func:`pbrmodels.normals.vertex_normals` (``"angle"``, which skips
+    degenerate triangles), in a form 2.5 × faster on large meshes.
+    """
+    p = np.asarray(positions, np.float32)  # Mitsuba's steps in its float32, only the sums in float64
+    faces = np.asarray(faces, np.int64)
+    corners = [p[faces[:, k]] for k in range(3)]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+        unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+        total = np.zeros(p.shape, np.float64)
+        for k in range(3):
+            d0, d1 = corners[(k + 1) % 3] - corners[k], corners[(k + 2) % 3] - corners[k]
+            d0 /= np.linalg.norm(d0, axis=1, keepdims=True)
+            d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
+            weighted = unit * np.arccos(np.clip(np.einsum("ij,ij->i", d0, d1), -1.0, 1.0))[:, None]
+            for c in range(3):
+                total[:, c] += np.bincount(faces[:, k], weighted[:, c], minlength=len(p))
+        return total / np.linalg.norm(total, axis=1, keepdims=True)
 
 
 def load_integrator(spec):
     """An integrator from a plugin name (``"path"``), a ``load_dict``
     dictionary or an ``mi.Integrator``. Raises :class:`UserError` for an
-    unknown plugin or a bad parameter."""
+    unknown plugin, a bad parameter or a count beyond
+    :data:`pbrmodels.limits.INTEGRATOR_COUNTS` (``max_depth`` ...)."""
     import mitsuba as mi
 
     if isinstance(spec, mi.Integrator):
@@ -136,6 +279,7 @@ def load_integrator(spec):
         spec = {"type": spec}
     if not isinstance(spec, dict) or not isinstance(spec.get("type"), str):
         raise UserError(f"an integrator is a plugin name or a dictionary with a 'type', got {spec!r}")
+    limits.check_integrator(spec, f"integrator {spec['type']!r}")  # max_depth, shading_samples ... bounded
     try:
         integrator = mi.load_dict(spec)
     except Exception as error:  # noqa: BLE001
@@ -146,25 +290,53 @@ def load_integrator(spec):
 
 
 def channel_names(integrator, channels: int) -> list[str]:
-    """Names of the channels ``mi.render`` returns for ``integrator``:
-    R, G, B, then its AOVs (an ``aov`` integrator's ``albedo.R`` ...;
-    the nested integrator's own ``integrator.*`` entries are not in the tensor)."""
-    names = ["R", "G", "B"][: min(3, channels)]
-    names += [n for n in integrator.aov_names() if not n.startswith("integrator.")]
-    if len(names) != channels:
-        names = [f"C{i}" for i in range(channels)]
-    return names
+    """Names of the ``channels`` channels ``mi.render`` returns for ``integrator``.
+
+    A plain integrator gives R, G, B (then its AOVs, if it has any). Mitsuba's
+    ``aov`` integrator lists a nested integrator's image as four AOVs
+    ``<id>.R, <id>.G, <id>.B, <id>.A`` (``integrator.*`` when the nested
+    integrator has no id); in the render they are the R, G, B channels and
+    the alpha is dropped. Without a nested integrator an ``aov`` render has
+    no colour channels at all, only its AOVs (``dd.y.T``, ``nn.X`` ...).
+    Where the channel count does not match these rules (an ``aov`` integrator
+    nested in another), the first three are R, G, B and the others
+    ``aov.C3``, ``aov.C4`` ....
+
+    Examples
+    --------
+    >>> class Aov:
+    ...     def aov_names(self): return ["img.R", "img.G", "img.B", "img.A", "dd.y.T"]
+    >>> channel_names(Aov(), 4)
+    ['R', 'G', 'B', 'dd.y.T']
+    """
+    aovs = list(integrator.aov_names()) if integrator is not None else []
+    images = {n[:-2] for n in aovs if n.endswith(".A") and all(f"{n[:-2]}.{c}" in aovs for c in "RGB")}
+    names = [n for n in aovs if n.rpartition(".")[0] not in images]
+    aov_integrator = getattr(integrator, "class_name", lambda: "")() == "AOVIntegrator"
+    if images or not aov_integrator:
+        names = ["R", "G", "B"] + names
+    if len(names) == channels:
+        return names
+    return ["R", "G", "B"][:channels] + [f"aov.C{i}" for i in range(3, channels)]
 
 
 def split_layers(image: np.ndarray, names: list[str]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """(RGB image, {layer: (H, W, C)}) from a render's channels named
-    ``R, G, B, layer.channel, ...``."""
+    """(image, {layer: (H, W, C)}) from a render's channels named
+    ``R, G, B, layer.channel, ...`` (:func:`channel_names`).
+
+    The image is the R, G, B channels; a render without them (an ``aov``
+    integrator with no nested integrator) shows its first layer instead
+    (which stays a layer too)."""
     rgb = [i for i, n in enumerate(names) if n in ("R", "G", "B")]
     layers: dict[str, list[int]] = {}
     for i, n in enumerate(names):
         if "." in n:
-            layers.setdefault(n.split(".", 1)[0], []).append(i)
-    return image[..., rgb], {name: image[..., idx] for name, idx in layers.items()}
+            layers.setdefault(n.rpartition(".")[0], []).append(i)
+    layers_out = {name: image[..., idx] for name, idx in layers.items()}
+    if rgb:
+        return image[..., rgb], layers_out
+    first = next(iter(layers_out.values()), image[..., :1])
+    return (first if first.shape[-1] in (1, 3) else first[..., :1]), layers_out
 
 
 def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None = None,
@@ -195,7 +367,8 @@ def render_scene(scene, *, spp: int | None, seed: int = 0, variant: str | None =
 
     spp = limits.max_spp(spp, "spp")
     scene, integrator = _prepare(scene, variant, integrator, parameters)
-    spp = spp if spp is not None else int(scene.sensors()[0].sampler().sample_count())
+    sampler = scene.sensors()[0].sampler()
+    spp = _sampler_counts(sampler)(spp) if spp is not None else int(sampler.sample_count())  # what mi.render draws
     check_render(*scene.sensors()[0].film().crop_size(), spp, channels=5 + _aov_count(integrator),
                  passes=False)  # sizes known only now (an XML film after -D resx=...)
     start = time.perf_counter()
@@ -231,35 +404,17 @@ def _prepare(scene, variant, integrator, parameters):
     _use_variant(variant)
     if isinstance(scene, SceneRecipe):
         scene = scene.build()
-    with _one_thread():
-        if isinstance(scene, dict):
-            try:
-                scene = mi.load_dict(scene)
-            except Exception as error:  # noqa: BLE001
-                raise UserError(f"cannot load scene: {mitsuba_message(error)}") from None
-        elif isinstance(scene, (str, os.PathLike)):
-            scene = load_scene(scene, parameters)
+    if isinstance(scene, dict):
+        _at_least_two_threads()
+        try:
+            scene = mi.load_dict(scene)
+        except Exception as error:  # noqa: BLE001
+            raise UserError(f"cannot load scene: {mitsuba_message(error)}") from None
+        reproducible_vertex_normals(scene)
+    elif isinstance(scene, (str, os.PathLike)):
+        scene = load_scene(scene, parameters)
     integrator = load_integrator(integrator) if integrator is not None else scene.integrator()
     return scene, integrator
-
-
-class _one_thread:
-    """Dr.Jit on one thread while a scene loads. Mitsuba recomputes the vertex
-    normals of a mesh stored without them (``terrain.ply``) with parallel
-    atomic additions, whose order, and so the normals' last bits, would vary
-    from load to load with more threads: every load is then the same, and
-    so are the pixels of every process that loads the scene."""
-
-    def __enter__(self):
-        import drjit as dr
-
-        self.threads = dr.thread_count()
-        dr.set_thread_count(1)
-
-    def __exit__(self, *exc):
-        import drjit as dr
-
-        dr.set_thread_count(self.threads)
 
 
 def _metadata(scene, integrator, array, **fields) -> dict:
@@ -283,7 +438,9 @@ class Converged:
     plus ``pass_spp``, ``error`` (:func:`pbrmodels.convergence.relative_error`),
     ``error_statistic``, ``target_error``, ``target_reached``, ``max_spp``,
     ``max_time``, ``stopped`` (``"spp"``, ``"target_error"``, ``"max_spp"`` or
-    ``"max_time"``) and ``executor``."""
+    ``"max_time"``), ``executor``, ``sampler`` (the scene sampler's plugin
+    name) and ``pass_structure`` (how the passes relate to the sampler's
+    pattern, see the module docstring)."""
 
     image: np.ndarray
     stderr: np.ndarray | None
@@ -375,6 +532,71 @@ class PassRenderer:
         return _LOADED[key]
 
 
+def _sampler_counts(sampler):
+    """``own(n)``: the sample count ``sampler`` renders when asked for n
+    (Mitsuba rounds a structured sampler's count up to one of its own; see
+    :data:`~pbrmodels.convergence.SAMPLER_COUNTS`), asked of a clone with
+    Mitsuba's rounding warnings silenced."""
+    import mitsuba as mi
+
+    probe, known = sampler.clone(), {}
+
+    def own(n: int) -> int:
+        if n not in known:
+            logger = mi.logger()
+            level = logger.log_level()
+            logger.set_log_level(mi.LogLevel.Error)
+            try:
+                probe.set_sample_count(int(n))
+                known[n] = int(probe.sample_count())
+            finally:
+                logger.set_log_level(level)
+        return known[n]
+
+    return own
+
+
+def _sampler_name(sampler) -> str:
+    """The plugin name of a sampler (``IndependentSampler`` → ``independent``)."""
+    name = sampler.class_name()
+    return name[: -len("Sampler")].lower() if name.endswith("Sampler") else name
+
+
+def _structured_plan(sampler, name: str, seed: int, total: int, pixels: int, *, single: bool,
+                     pass_spp: int | None) -> tuple[PassPlan | SizedPlan, str]:
+    """The plan of a structured sampler (:data:`~pbrmodels.convergence.STRUCTURED_SAMPLERS`)
+    and the sentence that says how it keeps the sampler's structure.
+
+    Without a target error or time limit (``single``) it is one pass of the
+    count ``mi.render(spp=total)`` draws, as Mitsuba renders it (unless that
+    is more than 2^32 samples in one call). With ``pass_spp``, every pass is
+    the sampler's own count at most ``pass_spp``
+    (:func:`~pbrmodels.convergence.structured_pass_spp`), the total a whole
+    number of passes. Otherwise the passes grow geometrically
+    (:func:`~pbrmodels.convergence.geometric_pass_sizes`): whole patterns,
+    each at least twice the one before, none above :data:`PASS_SAMPLES`
+    samples, at most ``total`` spp in all."""
+    own = _sampler_counts(sampler)
+    count = SAMPLER_COUNTS[name]
+    if single:
+        total = own(total)
+        if pixels * total <= limits.MAX_WAVEFRONT:
+            return (PassPlan(seed=seed, pass_spp=total, max_spp=total),
+                    f"one pass of {total} spp: the {name} sampler's whole pattern, as mi.render draws it")
+    if pass_spp is not None:
+        size = structured_pass_spp(own, pass_spp)
+        total = max(size, total // size * size)
+        return (PassPlan(seed=seed, pass_spp=size, max_spp=total),
+                f"passes of {size} spp, each a whole {name} pattern ({count}) with its own seed: "
+                "independent randomized replications, whose spread is the error estimate")
+    sizes = geometric_pass_sizes(own, total, first=STRUCTURED_MIN_SPP,
+                                 largest=max(STRUCTURED_MIN_SPP, PASS_SAMPLES // max(1, pixels)))
+    shown = ", ".join(map(str, sizes[:6])) + (", ..." if len(sizes) > 6 else "")
+    return (SizedPlan(seed=seed, sizes=sizes),
+            f"passes growing from {sizes[0]} spp ({shown}), each a whole {name} pattern ({count}) with its "
+            "own seed, at least twice the one before: independent randomized replications, merged by spp")
+
+
 def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: str | None = None,
                      integrator=None, aovs: str | None = None, parameters: dict | None = None,
                      target_error: float | None = None, max_spp: int | None = None,
@@ -401,7 +623,9 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     max_spp, max_time : optional
         Stop at this many samples per pixel / seconds.
     pass_spp : int, optional
-        Samples per pixel of each pass (default :func:`~pbrmodels.convergence.pass_spp_for`).
+        Samples per pixel of each pass (default :func:`~pbrmodels.convergence.pass_spp_for`);
+        for a structured sampler, the nearest of its own counts at most this
+        (:func:`~pbrmodels.convergence.structured_pass_spp`).
     executor : optional
         A :mod:`pbrmodels.distributed` executor (default: in-process).
     progress : text stream, optional
@@ -429,14 +653,23 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     width, height = (int(v) for v in loaded.sensors()[0].film().crop_size())
 
     # ---------------------------------------------------- the plan
+    sampler = loaded.sensors()[0].sampler()
     if target_error is None:
-        total = spp if spp is not None else int(loaded.sensors()[0].sampler().sample_count())
+        total = spp if spp is not None else int(sampler.sample_count())
         total = min(total, max_spp) if max_spp is not None else total
     else:
         total = max_spp or spp or DEFAULT_MAX_SPP
     passes = DEFAULT_PASSES if target_error is None else TARGET_PASSES
-    plan = PassPlan(seed=int(seed), max_spp=total,
-                    pass_spp=pass_spp or pass_spp_for(total, width * height, passes=passes, pass_samples=PASS_SAMPLES))
+    structured = STRUCTURED_SAMPLERS.get(sampler.class_name())
+    if structured is None:
+        plan = PassPlan(seed=int(seed), max_spp=total, pass_spp=pass_spp or pass_spp_for(
+            total, width * height, passes=passes, pass_samples=PASS_SAMPLES))
+        structure = "independent passes, each with its own seed"
+    else:
+        plan, structure = _structured_plan(sampler, structured, int(seed), total, width * height,
+                                           single=target_error is None and max_time is None and pass_spp is None,
+                                           pass_spp=pass_spp)
+        total = plan.max_spp
     check_render(width, height, total, channels=5 + _aov_count(loaded_integrator))
     rule = StoppingRule(target_error=target_error, max_time=max_time)
 
@@ -498,6 +731,10 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
         "max_time": max_time,
         "stopped": stopped,
         "executor": "in-process" if not executor.distributed else f"dask, {executor.slots} worker threads",
+        "sampler": structured or _sampler_name(sampler),
+        "pass_structure": structure,
     })
+    if structured is not None:  # pass k drew pass_sizes[k] spp with seed pass_seed(seed, k)
+        metadata["pass_sizes"] = [p.spp for p, _ in zip(plan.passes(), range(sums.passes))]
     return Converged(image, None if stderr is None else stderr.astype(np.float32), metadata)
 

@@ -70,6 +70,27 @@ def test02_sums_give_the_mean_and_its_standard_error():
     assert one.stderr is None and math.isnan(one.error())
 
 
+@pytest.mark.parametrize("alpha", [1.0, 1.5, 2.0])
+def test02a_unequal_passes_estimate_the_error_of_their_merge(alpha):
+    # Geometric passes (a structured sampler's target-error plan): Var X_k = c / s_k^alpha. With
+    # independent samples (alpha = 1) the estimate is unbiased for the error of the spp-weighted
+    # merge; when the pattern converges faster (stratified, QMC: alpha > 1) small passes carry more
+    # noise per sample than large ones and it errs on the safe side (over, never under).
+    rng = np.random.default_rng(1)
+    sizes = np.array([4, 9, 25, 64, 144], dtype=float)
+    w = sizes / sizes.sum()
+    variance = 2.0 / sizes ** alpha
+    true = float(np.sum(w ** 2 * variance))  # Var of Σ w_k X_k
+    sums = PassSums()
+    for s, v in zip(sizes, variance):
+        sums.add(rng.normal(1.0, np.sqrt(v), size=(200, 200, 3)), int(s))
+    estimated = float(np.mean(sums.stderr ** 2))
+    if alpha == 1.0:
+        assert estimated == pytest.approx(true, rel=0.03)
+    else:
+        assert 1.2 * true < estimated
+
+
 def test02b_fireflies_cannot_hide_in_the_statistic():
     mean = np.ones((100, 100, 3))
     se = np.full_like(mean, 0.001)
@@ -291,3 +312,75 @@ def test10_stopping_rule_checks_its_bounds():
     with pytest.raises(UserError, match="^max_time must be a positive number"):
         StoppingRule(max_time=0.0)
     assert StoppingRule(target_error=np.float64(0.5)).reason(PassSums(), 0.0) is None
+
+
+# ---------------------------------------------------------------- test11: structured samplers keep their structure
+
+SAMPLED = """<scene version="3.0.0">
+    <default name="sampler" value="independent"/>
+    <default name="spp" value="16"/>
+    <integrator type="path"><integer name="max_depth" value="2"/></integrator>
+    <sensor type="perspective"><float name="fov" value="35"/>
+        <transform name="to_world"><lookat origin="0,1.5,4" target="0,0.4,0" up="0,1,0"/></transform>
+        <sampler type="$sampler"><integer name="sample_count" value="$spp"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="24"/>
+            <rfilter type="box"/></film></sensor>
+    <emitter type="constant"/>
+    <shape type="sphere"><point name="center" x="0" y="0.6" z="0"/><float name="radius" value="0.6"/></shape>
+    <shape type="rectangle"><transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform></shape>
+</scene>
+"""
+
+
+@pytest.fixture(scope="module")
+def sampled_scene(tmp_path_factory):
+    """A sphere on a floor under a uniform sky, one bounce: soft occlusion, where strata pay."""
+    path = tmp_path_factory.mktemp("sampled") / "sampled.xml"
+    path.write_text(SAMPLED)
+    return path
+
+
+def rmse(a, b) -> float:
+    return float(np.sqrt(np.mean(np.square(np.asarray(a, np.float64)[..., :3] - np.asarray(b, np.float64)[..., :3]))))
+
+
+@pytest.mark.parametrize("sampler, spp, drawn", [("multijitter", 16, 16), ("stratified", 16, 16),
+                                                 ("orthogonal", 16, 25), ("ldsampler", 8, 16)])
+def test11_fixed_spp_is_one_render_of_the_whole_pattern(llvm, sampled_scene, sampler, spp, drawn):
+    # Passes of 1 spp with fresh seeds used to make these as noisy as `independent` (issue 21: 0.295
+    # against 0.207): now the render is mi.render's own, at the count Mitsuba rounds spp to.
+    import mitsuba as mi
+
+    scene = mi.load_file(str(sampled_scene), sampler=sampler)
+    plain = [np.array(mi.render(scene, spp=drawn, seed=s)) for s in (0, 1)]
+    ours = render_converged(sampled_scene, parameters={"sampler": sampler}, spp=spp, seed=0)
+    meta = ours.metadata
+    assert meta["passes"] == 1 and meta["spp"] == meta["pass_spp"] == drawn and meta["sampler"] == sampler
+    assert "one pass" in meta["pass_structure"] and sampler in meta["pass_structure"]
+    assert np.array_equal(ours.image, plain[0])
+    assert rmse(ours.image, plain[1]) <= 1.05 * rmse(plain[0], plain[1])
+
+
+@pytest.mark.parametrize("sampler, sizes", [("ldsampler", [4, 16, 64]), ("stratified", [4, 9, 25, 64]),
+                                            ("orthogonal", [4, 9, 25, 49, 25])])
+def test12_target_error_passes_are_whole_patterns(llvm, sampled_scene, sampler, sizes):
+    import mitsuba as mi
+
+    options = {"target_error": 0.001, "max_spp": 128, "seed": 3}  # unreachable: all 128 spp (or fewer) are drawn
+    ours = render_converged(sampled_scene, parameters={"sampler": sampler}, **options)
+    meta = ours.metadata
+    # whole patterns growing geometrically (each the sampler's smallest count >= twice the one before),
+    # then the largest that fit (at least half the last grown one)
+    assert meta["pass_sizes"] == sizes and meta["spp"] == sum(sizes) <= 128 and meta["passes"] == len(sizes)
+    assert meta["pass_spp"] == 4 and "each a whole" in meta["pass_structure"] and meta["stopped"] == "max_spp"
+    # the image is the spp-weighted merge of plain mi.render passes with the seeds pass_seed(seed, k)
+    scene = mi.load_file(str(sampled_scene), sampler=sampler)
+    merged = sum(s * np.array(mi.render(scene, spp=s, seed=pass_seed(3, k)), np.float64)
+                 for k, s in enumerate(sizes)) / sum(sizes)
+    assert np.allclose(ours.image, merged, rtol=1e-5, atol=1e-6)
+    # Strata kept: closer to the truth than `independent` at the same spp (measured 0.0074-0.0088
+    # against 0.0107 at 256 spp on a 48x32 film; the truth here is a 2048-spp render).
+    truth = np.array(mi.render(mi.load_file(str(sampled_scene)), spp=2048, seed=99))
+    independent = render_converged(sampled_scene, spp=meta["spp"], seed=3)
+    assert rmse(ours.image, truth) < 0.95 * rmse(independent.image, truth)
+    assert independent.metadata["pass_structure"].startswith("independent passes")

@@ -1,5 +1,5 @@
 """Distribution on Dask (pbrmodels.distributed): one LocalCluster of two
-worker processes × one thread for the whole session; a distributed render
+worker processes × two Dr.Jit threads for the whole session; a distributed render
 equals the in-process one pixel for pixel, a sweep's table is the same,
 a worker killed mid-run costs only its tasks, scene files reach the workers
 as bytes, and an unreachable scheduler fails in one line."""
@@ -29,7 +29,7 @@ TINY = {"resx": 24, "resy": 16}
 
 @pytest.fixture(scope="session")
 def cluster():
-    """Two worker processes, one Dask thread and one Dr.Jit thread each."""
+    """Two worker processes, one Dask thread and two Dr.Jit threads each (asked for one: never fewer than two)."""
     ex = DaskExecutor.local(2, threads=1)
     yield ex
     ex.close()
@@ -50,6 +50,16 @@ def test01_results_come_in_order(cluster):
     assert list(InProcess().map(abs, [-3, 2, -1])) == [3, 2, 1]
     assert list(cluster.map(abs, range(-9, 0))) == list(range(9, 0, -1))
     assert cluster.slots == 2
+
+
+def test01a_workers_never_run_dr_jit_on_one_thread(cluster):
+    # One Dr.Jit thread deadlocks on reading an EXR file: asked for one, a worker gets two.
+    def threads(_):
+        import drjit as dr
+
+        return dr.thread_count()
+
+    assert min(cluster.map(threads, range(4))) >= 2
 
 
 def test01b_a_task_error_reaches_the_caller(cluster):
@@ -82,6 +92,61 @@ def test03_scene_files_travel_as_bytes(tmp_path):
     assert (path.parent / "meshes" / "sphere_6x8.ply").read_bytes() == \
         (DATA_SCENES / "meshes" / "sphere_6x8.ply").read_bytes()
     assert scene_files(DATA_SCENES / "whiteout.xml").digest != lowpoly.digest
+
+
+def test03b_path_folders_and_includes_reach_the_workers(llvm, cluster, tmp_path):
+    # Mitsuba's own scenes: <path value="../../common"/>, then files and includes named relative to it.
+    common = tmp_path / "common"
+    (common / "meshes").mkdir(parents=True)
+    (tmp_path / "unused").mkdir()
+    (common / "meshes" / "sphere_6x8.ply").write_bytes((DATA_SCENES / "meshes" / "sphere_6x8.ply").read_bytes())
+    (common / "stage.xml").write_text("""<scene version="3.0.0">
+        <shape type="ply"><string name="filename" value="meshes/sphere_6x8.ply"/></shape>
+        <emitter type="constant"/></scene>""")
+    scene = tmp_path / "scenes" / "mine" / "scene.xml"
+    scene.parent.mkdir(parents=True)
+    scene.write_text("""<scene version="3.0.0">
+        <default name="extra" value="../../unused"/>
+        <path value="../../common"/>
+        <path value="$extra"/>
+        <sensor type="perspective"><transform name="to_world"><lookat origin="0,0,4" target="0,0,0" up="0,1,0"/>
+            </transform><film type="hdrfilm"><integer name="width" value="12"/><integer name="height" value="8"/>
+            <rfilter type="box"/></film></sensor>
+        <include filename="stage.xml"/>
+    </scene>""")
+    files = scene_files(scene)
+    assert set(files.folders) == {"common", "unused"}
+    assert {"common/stage.xml", "common/meshes/sphere_6x8.ply", "scenes/mine/scene.xml"} == set(files.files)
+    assert (files.materialize(tmp_path / "elsewhere").parent.parent.parent / "unused").is_dir()
+    options = {"integrator": {"type": "direct"}, "spp": 4, "seed": 1}
+    here = render_converged(scene, **options)
+    there = render_converged(scene, executor=cluster, **options)
+    assert same(here, there) and here.image.mean() > 0.1
+
+
+def test03c_a_symlinked_assets_folder_ships_where_the_scene_names_it(llvm, cluster, tmp_path):
+    # scene/meshes is a link to real/meshes: the mesh must reach the worker as scene/meshes/..., the
+    # place the scene names, not as real/meshes/... beside it (where the worker's Mitsuba finds nothing).
+    (tmp_path / "real" / "meshes").mkdir(parents=True)
+    (tmp_path / "real" / "meshes" / "ball.ply").write_bytes((DATA_SCENES / "meshes" / "sphere_6x8.ply").read_bytes())
+    (tmp_path / "scene").mkdir()
+    (tmp_path / "scene" / "meshes").symlink_to(tmp_path / "real" / "meshes", target_is_directory=True)
+    scene = tmp_path / "scene" / "s.xml"
+    scene.write_text("""<scene version="3.0.0">
+        <sensor type="perspective"><transform name="to_world"><lookat origin="0,0,4" target="0,0,0" up="0,1,0"/>
+            </transform><film type="hdrfilm"><integer name="width" value="12"/><integer name="height" value="8"/>
+            <rfilter type="box"/></film></sensor>
+        <shape type="ply"><string name="filename" value="meshes/ball.ply"/></shape>
+        <emitter type="constant"/></scene>""")
+    files = scene_files(scene)
+    assert set(files.files) == {"s.xml", "meshes/ball.ply"} and files.scene == "s.xml"
+    shipped = files.materialize(tmp_path / "elsewhere")
+    assert (shipped.parent / "meshes" / "ball.ply").is_file()
+    assert (shipped.parent / "meshes" / "ball.ply").read_bytes() == (tmp_path / "real/meshes/ball.ply").read_bytes()
+    options = {"integrator": {"type": "direct"}, "spp": 4, "seed": 1}
+    here = render_converged(scene, **options)
+    there = render_converged(scene, executor=cluster, **options)
+    assert same(here, there) and here.image.mean() > 0.1
 
 
 # ---------------------------------------------------------------- test04: the command line
