@@ -17,24 +17,56 @@ differentiable parameters (``kd``, ``ks``, ``n``, ``m``, ``F0``, ``eta``).
 >>> result = fit_image_space("blinnphong", start, reference=copper)   # doctest: +SKIP
 >>> result.record["evaluation"]["image_space"]["delta_e_mean"]        # doctest: +SKIP
 
-**Loss.**  ``relmse`` (default): the mean over pixels and channels of
-(I − R)² / (R² + ε) in linear RGB, I the model's render, R the target,
-ε = :data:`pbrmodels.compare.RELMSE_EPSILON` (Rousselle et al. 2011); it
-weighs a relative error in the dark diffuse falloff as much as one in the
-highlight, as ΔE2000 does. ``l2``: the mean of (I − R)², dominated by the
-highlight. (Blinn-Phong to rough copper, preview at 128 × 96, 80 steps:
-mean ΔE2000 3.71 → 2.57 with ``relmse``, → 2.97 with ``l2``.) Neither
-clips: the expectation of a clipped noisy render is not the clipped
-expectation, so a clipped loss would have a biased gradient. The *reported* metric is
-CIEDE2000 (:func:`pbrmodels.compare.delta_E_2000`) of both images clipped
-to [0, 1], as :mod:`pbrmodels.fits.verify` reports it.
+**Target and judge: a converged reference.**  The reference is rendered
+in passes until its relative RMS standard error
+(:func:`pbrmodels.convergence.relative_error`) is at most
+:data:`REFERENCE_TARGET_ERROR` (at most :data:`REFERENCE_MAX_SPP` samples
+per pixel, :func:`pbrmodels.render.render_converged`), once: the image is
+cached on disk beside the BRDF samples (:mod:`pbrmodels.fits.cache`), keyed
+by the reference, the scene, its size, the target error and the Mitsuba
+version, and does not depend on ``seed``. It is the optimisation's target
+and the image every figure is measured against.
+
+**The noise floor.**  Beside every ΔE2000 figure the record puts the ΔE2000
+between two renders of the reference at the evaluation's spp with
+independent seeds (cached too): a difference between two fits smaller than
+that is not told apart from noise. (With a given reference image there is
+no reference to re-render: the floor is then that of two renders of the
+start.)
+
+**Never worse.**  Every tenth of the run (:data:`VALIDATIONS` times) the
+current parameters are rendered at :data:`VALIDATION_SPP` with one
+validation seed the optimiser never uses (the same for every candidate, so
+that the candidates' noise is alike), and the iterate with the lowest mean
+ΔE2000 against the target is kept, the start among the candidates. The
+start and that iterate are then rendered at :data:`EVAL_SPP` with one more
+fresh seed (again the same for both) and compared with the target. The
+result is the image-space iterate only where its mean ΔE2000 is lower than
+the start's by more than the noise floor's mean; otherwise the result is the
+start, and the record says so (``returned``, ``beats_start``).
+
+**Loss.**  ``lab`` (default): the mean over pixels of the squared CIELAB
+difference, ‖Lab(I) − Lab(R)‖² (the CIE 1976 ΔE*ab²), of both images
+clipped to [0, 1] as the reported ΔE2000 clips them, I the model's render
+and R the target, computed in Dr.Jit so that ``prb`` differentiates it:
+linear sRGB → XYZ → CIELAB under D65 with colour-science's constants
+(:func:`lab_constants`). ``relmse``: the mean over pixels and channels of
+(I − R)² / (R² + ε) in linear RGB, ε = :data:`pbrmodels.compare.RELMSE_EPSILON`
+(Rousselle et al. 2011). ``l2``: the mean of (I − R)², dominated by the
+highlight. Which one tracks the reported ΔE2000 best was measured on a grid
+of references (``benchmarks/image_losses.py``, the table in the guide); the
+default is the winner. ``relmse`` and ``l2`` are unbiased under render
+noise (independent primal and adjoint seeds); ``lab`` is not quite
+(E[Lab(I)] ≠ Lab(E[I])), which the measurement includes. The *reported*
+metric is CIEDE2000 (:func:`pbrmodels.compare.delta_E_2000`) of both images
+clipped to [0, 1], as :mod:`pbrmodels.fits.verify` reports it.
 
 **Seeds.**  Each step renders with a primal seed and a different adjoint seed
 (``mi.render(..., seed=, seed_grad=)``): with the same samples in both
 passes, E[(I − R)·∂I] ≠ (E[I] − R)·E[∂I] and the gradient of the L2 loss
-is biased. Both seeds are drawn per step from ``numpy.random.SeedSequence``
-of (seed, purpose, step), so steps are independent of each other, of the
-target's render and of the final evaluation's renders.
+is biased. Every seed is drawn from ``numpy.random.SeedSequence`` of
+(seed, purpose, step), so steps are independent of each other, of the
+validation and of the evaluation renders.
 
 **Domain.**  Adam moves unconstrained values y; the plugin parameters are
 functions of y that stay in the plugins' ranges (the table); after every
@@ -61,16 +93,24 @@ render per parameter and a line search that noise defeats; optax's Adam
 would be the same algorithm with every gradient copied from Dr.Jit to JAX.
 ``mi.ad.Adam`` keeps the parameters as Dr.Jit variables in the AD graph.
 
+**Scene files.**  ``--scene FILE.xml`` replaces the material of id
+``material``; ``resolution`` (``--resolution W H``) scales the file's film
+(its ``width`` and ``height``, literal or ``$name`` defaults), which must
+keep its aspect ratio: H = round(W·h/w) or W = round(H·w/h) for a w×h film
+(a perspective camera's field of view spans one axis, so another shape
+would frame another view). A film in an ``<include>``\ d file or with a
+crop window is refused with ``resolution``.
+
 Per step the record holds the loss and the ΔE2000 mean and 95th percentile
-of that step's own render (at the optimisation's few samples per pixel,
-so they include its noise) and the parameters it was rendered with. The
-final *evaluation* renders the target (unless it is a given image), the
-starting parameters and the fitted ones with fresh seeds at equal settings
-(:data:`EVAL_SPP`) and compares each with the target.
+of that step's own render against the target (at the optimisation's few
+samples per pixel, so they include its noise) and the parameters it was
+rendered with.
 """
 
 from __future__ import annotations
 
+import functools
+import json
 import math
 import time
 import xml.etree.ElementTree as ET
@@ -86,9 +126,14 @@ STEPS = 80
 SPP = 16
 RESOLUTION = (256, 192)
 LEARNING_RATE = 0.1
-#: Samples per pixel of the reference's target render and of the final evaluation.
-REFERENCE_SPP = 256
-EVAL_SPP = 256
+#: The converged reference: its relative RMS error target and its spp limit.
+REFERENCE_TARGET_ERROR = 0.01
+REFERENCE_MAX_SPP = 8192
+#: Samples per pixel of the evaluation's renders (start, fit, the noise floor's two).
+EVAL_SPP = 1024
+#: Candidates checked on held-out seeds (besides the start), and their spp.
+VALIDATIONS = 8
+VALIDATION_SPP = 64
 SEED = 0
 #: Depth of the ``prb`` integrator in the preview scene (direct light plus one
 #: bounce, as :func:`pbrmodels.scenes.material_preview`'s ``path``).
@@ -96,11 +141,13 @@ MAX_DEPTH = 3
 #: The id the fitted material has in the preview scene.
 PREVIEW_MATERIAL = "material"
 #: Image losses (module docstring), the default first.
-IMAGE_LOSSES = ("relmse", "l2")
+IMAGE_LOSSES = ("lab", "relmse", "l2")
 IMAGE_LOSS = IMAGE_LOSSES[0]
+#: hdrfilm's own size where a file gives none.
+FILM_DEFAULT = {"width": 768, "height": 576}
 
 # SeedSequence purposes: each kind of render draws from its own stream.
-_TARGET, _PRIMAL, _ADJOINT, _EVAL_TARGET, _EVAL_START, _EVAL_FIT = range(6)
+_TARGET, _PRIMAL, _ADJOINT, _FLOOR_A, _FLOOR_B, _VALIDATION, _EVAL = range(7)
 
 
 # ---------------------------------------------------------------- parameter domains
@@ -231,21 +278,23 @@ def _bsdf_element(bsdf: dict, material: str) -> ET.Element:
     return element
 
 
-def load_xml_scene(path, material: str, bsdf: dict | None = None):
+def load_xml_scene(path, material: str, bsdf: dict | None = None, resolution=None):
     """Load a Mitsuba XML scene, replacing the ``<bsdf id="material">``
     element by ``bsdf`` (a ``load_dict`` dictionary of floats, strings,
     booleans, RGB lists and nested ``rgb`` / texture / BSDF dictionaries)
-    when given. Relative paths resolve against the file's folder.
+    when given, and scaling its film to ``resolution`` (width, height) when
+    given (:func:`scale_film`). Relative paths resolve against the file's folder.
 
-    Raises :class:`UserError` for a missing or unloadable file and for a
-    scene without a BSDF of that id (when ``bsdf`` is given).
+    Raises :class:`UserError` for a missing or unloadable file, for a scene
+    without a BSDF of that id (when ``bsdf`` is given) and for a
+    ``resolution`` that changes the film's aspect ratio.
     """
     import mitsuba as mi
 
     from pbrmodels.render import load_scene, mitsuba_message
 
     path = Path(path)
-    if bsdf is None:
+    if bsdf is None and resolution is None:
         return load_scene(path)
     if not path.is_file():
         raise UserError(f"no such scene file: {str(path)!r}")
@@ -253,27 +302,85 @@ def load_xml_scene(path, material: str, bsdf: dict | None = None):
         tree = ET.parse(path)
     except (ET.ParseError, OSError) as error:
         raise UserError(f"cannot read scene {str(path)!r}: {error}") from None
-    parents = {child: parent for parent in tree.iter() for child in parent}
-    matches = [e for e in tree.iter("bsdf") if e.get("id") == material]
-    if not matches:
-        raise UserError(f"scene {str(path)!r} has no material (bsdf) with id {material!r}")
-    for old in matches:
-        parent = parents[old]
-        index = list(parent).index(old)
-        parent.remove(old)
-        parent.insert(index, _bsdf_element(bsdf, material))
+    if bsdf is not None:
+        parents = {child: parent for parent in tree.iter() for child in parent}
+        matches = [e for e in tree.iter("bsdf") if e.get("id") == material]
+        if not matches:
+            raise UserError(f"scene {str(path)!r} has no material (bsdf) with id {material!r}")
+        for old in matches:
+            parent = parents[old]
+            index = list(parent).index(old)
+            parent.remove(old)
+            parent.insert(index, _bsdf_element(bsdf, material))
+    if resolution is not None:
+        scale_film(tree.getroot(), resolution, str(path))
     resolver = mi.file_resolver()
     saved = [resolver[i] for i in range(len(resolver))]
     resolver.prepend(str(path.resolve().parent))
+    what = f" with material {material!r} = {bsdf}" if bsdf is not None else ""
     try:
         return mi.load_string(ET.tostring(tree.getroot(), encoding="unicode"))
     except Exception as error:  # noqa: BLE001 - Mitsuba raises RuntimeError with parser details
-        raise UserError(f"cannot load scene {str(path)!r} with material {material!r} = {bsdf}: "
-                        f"{mitsuba_message(error)}") from None
+        raise UserError(f"cannot load scene {str(path)!r}{what}: {mitsuba_message(error)}") from None
     finally:
         resolver.clear()
         for entry in saved:
             resolver.append(entry)
+
+
+def _film_value(film: ET.Element, name: str, defaults: dict) -> tuple[ET.Element | None, int]:
+    """The ``<integer name=...>`` element of ``film`` and its value (a
+    ``$name`` resolved by the file's ``<default>``; hdrfilm's own without one)."""
+    element = next((e for e in film if e.tag == "integer" and e.get("name") == name), None)
+    text = element.get("value", "") if element is not None else str(FILM_DEFAULT[name])
+    if text.startswith("$"):
+        text = defaults.get(text[1:], text)
+    try:
+        return element, int(text)
+    except ValueError:
+        raise UserError(f"the film's {name} {text!r} is not an integer") from None
+
+
+def scale_film(root: ET.Element, resolution, name: str = "the scene") -> tuple[int, int]:
+    """Set the film of a scene's XML tree ``root`` to ``resolution`` (W, H),
+    keeping its aspect ratio; returns the film's own (w, h).
+
+    The rule: H = round(W·h/w) or W = round(H·w/h), so 240×180 for a 960×720
+    film. A ``$name`` width or height is replaced by the number (the
+    ``<default>`` stays, unused). Raises :class:`UserError` for another
+    aspect ratio, for a scene whose film is not in this file (an
+    ``<include>``) and for a film with a crop window.
+
+    Examples
+    --------
+    >>> root = ET.fromstring('<scene><default name="resx" value="960"/><sensor type="perspective">'
+    ...     '<film type="hdrfilm"><integer name="width" value="$resx"/><integer name="height" value="720"/>'
+    ...     '</film></sensor></scene>')
+    >>> scale_film(root, (240, 180))
+    (960, 720)
+    >>> [(e.get("name"), e.get("value")) for e in root.iter("integer")]
+    [('width', '240'), ('height', '180')]
+    """
+    width, height = (int(v) for v in resolution)
+    films = [film for sensor in root.iter("sensor") for film in sensor if film.tag == "film"]
+    if not films:
+        raise UserError(f"--resolution: {name} has no <film> in the file itself (one in an <include>d file "
+                        "cannot be scaled); set the film's width and height there")
+    defaults = {d.get("name"): d.get("value", "") for d in root.iter("default")}
+    own = None
+    for film in films:
+        if any(e.get("name", "").startswith("crop_") for e in film):
+            raise UserError(f"--resolution: the film of {name} has a crop window; scale it in the file")
+        (w_element, w), (h_element, h) = (_film_value(film, key, defaults) for key in ("width", "height"))
+        if height != round(width * h / w) and width != round(height * w / h):
+            raise UserError(f"--resolution {width} {height} changes the aspect ratio of the {w}×{h} film of "
+                            f"{name}; keep it (e.g. {width} {max(1, round(width * h / w))})")
+        for element, key, value in ((w_element, "width", width), (h_element, "height", height)):
+            if element is None:
+                element = ET.SubElement(film, "integer", name=key)
+            element.set("value", str(value))
+        own = own or (w, h)
+    return own
 
 
 def find_material(scene, material: str):
@@ -321,11 +428,12 @@ class Setup:
 
 
 def model_setup(model: str, scene: str | Path, material: str, start: dict | None,
-                resolution=RESOLUTION) -> Setup:
+                resolution=None) -> Setup:
     """The scene with the model's material: the preview (``scene ==
-    "preview"``) or an XML file whose material ``material`` is replaced by
-    ``model`` at ``start`` (or, with ``start`` None, must already be a
-    ``model``)."""
+    "preview"``, at ``resolution`` or :data:`RESOLUTION`) or an XML file
+    whose material ``material`` is replaced by ``model`` at ``start`` (or,
+    with ``start`` None, must already be a ``model``), its film scaled to
+    ``resolution`` when given (:func:`scale_film`)."""
     import mitsuba as mi
 
     from pbrmodels.render import mitsuba_message
@@ -334,12 +442,14 @@ def model_setup(model: str, scene: str | Path, material: str, start: dict | None
         if start is None:
             raise UserError("the preview scene needs starting parameters (a --reference to fit first)")
         try:
-            loaded = mi.load_dict(preview_scene(model_bsdf(model, start, PREVIEW_MATERIAL), resolution))
+            loaded = mi.load_dict(preview_scene(model_bsdf(model, start, PREVIEW_MATERIAL),
+                                                resolution or RESOLUTION))
         except Exception as error:  # noqa: BLE001
             raise UserError(f"cannot load the preview scene: {mitsuba_message(error)}") from None
         material, description, xml = PREVIEW_MATERIAL, "preview", False
     else:
-        loaded = load_xml_scene(scene, material, model_bsdf(model, start, material) if start else None)
+        loaded = load_xml_scene(scene, material, model_bsdf(model, start, material) if start else None,
+                                resolution)
         description, xml = str(scene), True
     bsdf = find_material(loaded, material)
     if not _is_model(bsdf, model):
@@ -350,7 +460,7 @@ def model_setup(model: str, scene: str | Path, material: str, start: dict | None
 
 
 def check_inputs(model: str, scene: str | Path = "preview", material: str = PREVIEW_MATERIAL, *,
-                 has_start: bool, resolution=RESOLUTION, reference_image: np.ndarray | None = None,
+                 has_start: bool, resolution=None, reference_image: np.ndarray | None = None,
                  reference_image_name: str = "image", variant: str = "llvm_ad_rgb") -> np.ndarray | None:
     """What a user can get wrong in an image-space fit, checked before any
     fitting starts: the scene loads, a shape uses the material ``material``
@@ -368,9 +478,9 @@ def check_inputs(model: str, scene: str | Path = "preview", material: str = PREV
         if not has_start:
             raise UserError("the preview scene needs starting parameters: give --reference to fit first "
                             "(or a scene file whose material is the model)")
-        size = tuple(int(v) for v in resolution)
+        size = tuple(int(v) for v in resolution or RESOLUTION)
     else:
-        loaded = load_xml_scene(scene, material)
+        loaded = load_xml_scene(scene, material, resolution=resolution)
         bsdf = find_material(loaded, material)
         if not has_start and not _is_model(bsdf, model):
             raise UserError(f"material {material!r} in {scene} is a {bsdf.class_name()}, not a {model}; "
@@ -381,7 +491,7 @@ def check_inputs(model: str, scene: str | Path = "preview", material: str = PREV
     return check_target_image(reference_image, size, reference_image_name)
 
 
-def reference_setup(reference: dict, scene: str | Path, material: str, resolution=RESOLUTION) -> Setup:
+def reference_setup(reference: dict, scene: str | Path, material: str, resolution=None) -> Setup:
     """The same scene with the reference BSDF as the material."""
     import mitsuba as mi
 
@@ -389,12 +499,12 @@ def reference_setup(reference: dict, scene: str | Path, material: str, resolutio
 
     if str(scene) == "preview":
         try:
-            loaded = mi.load_dict(preview_scene({**reference, "id": PREVIEW_MATERIAL}, resolution))
+            loaded = mi.load_dict(preview_scene({**reference, "id": PREVIEW_MATERIAL}, resolution or RESOLUTION))
         except Exception as error:  # noqa: BLE001
             raise UserError(f"cannot load the preview scene with the reference: {mitsuba_message(error)}") from None
         description, xml, material = "preview", False, PREVIEW_MATERIAL
     else:
-        loaded = load_xml_scene(scene, material, reference)
+        loaded = load_xml_scene(scene, material, reference, resolution)
         description, xml = str(scene), True
     size = tuple(int(v) for v in loaded.sensors()[0].film().crop_size())
     return Setup(loaded, find_material(loaded, material), _integrator(loaded, xml), size, description)
@@ -410,10 +520,13 @@ def seed_of(seed: int, purpose: int, step: int = 0) -> int:
 
 
 def _render(setup: Setup, spp: int, seed: int) -> np.ndarray:
-    import mitsuba as mi
+    """A primal render at ``spp`` (in passes of bounded size, :func:`pbrmodels.render.render_converged`)."""
+    import drjit as dr
 
-    image = mi.render(setup.scene, integrator=setup.integrator, spp=spp, seed=seed)
-    return np.array(image, dtype=np.float32)[..., :3]
+    from pbrmodels.render import render_converged
+
+    with dr.suspend_grad():
+        return render_converged(setup.scene, integrator=setup.integrator, spp=spp, seed=seed).image[..., :3]
 
 
 def check_target_image(image: np.ndarray, size: tuple[int, int], name: str) -> np.ndarray:
@@ -432,16 +545,94 @@ def check_target_image(image: np.ndarray, size: tuple[int, int], name: str) -> n
     return np.ascontiguousarray(image)
 
 
+# ---------------------------------------------------------------- CIELAB in Dr.Jit
+
+@dataclass(frozen=True)
+class LabConstants:
+    """Linear sRGB → CIELAB (D65) as ``Lab = A·f(M·rgb) + b``: ``M`` the
+    sRGB-to-XYZ matrix with each row divided by the white's X, Y or Z;
+    f(t) = t^(1/3) above ``threshold``, ``slope``·t + ``intercept`` below
+    (CIE 1976); ``A``, ``b`` the affine map from (f(X/Xn), f(Y/Yn), f(Z/Zn))
+    to (L*, a*, b*)."""
+
+    M: np.ndarray
+    threshold: float
+    slope: float
+    intercept: float
+    A: np.ndarray
+    b: np.ndarray
+
+
+@functools.lru_cache(maxsize=1)
+def lab_constants() -> LabConstants:
+    """:class:`LabConstants` read off colour-science, as
+    :func:`pbrmodels.compare.linear_srgb_to_Lab` uses it: ``M`` from
+    ``colour.RGB_to_XYZ`` (sRGB, no chromatic adaptation) and the D65 white
+    (``colour.xy_to_XYZ``), the linear branch of
+    ``colour.colorimetry.intermediate_lightness_function_CIE1976`` from two
+    of its values (its junction with the cube root is where the slopes meet,
+    (3·slope)^(−3/2), the function being C¹ there), and ``A``, ``b`` from
+    ``colour.XYZ_to_Lab`` at four points of the cube-root branch. No
+    constant is typed here; a test checks the result against colour-science.
+    """
+    import colour
+
+    from pbrmodels.compare import D65
+
+    rgb_to_xyz = colour.RGB_to_XYZ(np.eye(3), colour.RGB_COLOURSPACES["sRGB"],
+                                   chromatic_adaptation_transform=None, apply_cctf_decoding=False).T
+    white = colour.xy_to_XYZ(D65)
+    f = colour.colorimetry.intermediate_lightness_function_CIE1976
+    intercept = float(f(0.0, 1.0))
+    slope = (float(f(1e-4, 1.0)) - intercept) / 1e-4
+    points = np.array([[0.5, 0.5, 0.5], [0.9, 0.5, 0.5], [0.5, 0.9, 0.5], [0.5, 0.5, 0.9]])
+    lab = colour.XYZ_to_Lab(white * points ** 3, D65)
+    solution = np.linalg.solve(np.c_[points, np.ones(4)], lab)  # rows: A^T, then b
+    return LabConstants(M=rgb_to_xyz / white[:, None], threshold=float((3.0 * slope) ** -1.5), slope=slope,
+                        intercept=intercept, A=solution[:3].T, b=solution[3])
+
+
+def linear_srgb_to_Lab(image):
+    """CIELAB (L*, a*, b*) of a linear sRGB image (..., 3), as three arrays
+    (..., ): differentiable in Dr.Jit for a ``TensorXf``, NumPy for an array.
+
+    Examples
+    --------
+    >>> [round(float(v), 3) + 0.0 for v in linear_srgb_to_Lab(np.array([0.18, 0.18, 0.18]))]
+    [49.496, 0.0, 0.0]
+    """
+    import drjit as dr
+
+    k = lab_constants()
+    numpy = isinstance(image, np.ndarray)
+    cbrt, select, fmax = (np.cbrt, np.where, np.maximum) if numpy else (dr.cbrt, dr.select, dr.maximum)
+    rgb = [image[..., c] for c in range(3)]
+    t = [float(k.M[i, 0]) * rgb[0] + float(k.M[i, 1]) * rgb[1] + float(k.M[i, 2]) * rgb[2] for i in range(3)]
+    # the cube root of a clamped value: its derivative is finite where the linear branch is taken
+    f = [select(ti > k.threshold, cbrt(fmax(ti, k.threshold)), k.slope * ti + k.intercept) for ti in t]
+    return [float(k.A[j, 0]) * f[0] + float(k.A[j, 1]) * f[1] + float(k.A[j, 2]) * f[2] + float(k.b[j])
+            for j in range(3)]
+
+
+# ---------------------------------------------------------------- losses and figures
+
 def image_loss(image, target, loss: str):
-    """The loss of ``image`` against ``target`` (Dr.Jit tensors or NumPy arrays)."""
+    """The loss of ``image`` against ``target`` (Dr.Jit tensors or NumPy
+    arrays, (H, W, 3)): ``lab``, ``relmse`` or ``l2`` (module docstring)."""
     import drjit as dr
 
     from pbrmodels.compare import RELMSE_EPSILON
 
-    square = dr.square(image - target) if not isinstance(image, np.ndarray) else np.square(image - target)
-    if loss == "relmse":
-        square = square / (target * target + RELMSE_EPSILON)
-    if isinstance(square, np.ndarray):
+    numpy = isinstance(image, np.ndarray)
+    if loss == "lab":
+        clip = np.clip if numpy else dr.clip
+        ours, theirs = linear_srgb_to_Lab(clip(image, 0.0, 1.0)), linear_srgb_to_Lab(clip(target, 0.0, 1.0))
+        square = sum((a - b) * (a - b) for a, b in zip(ours, theirs))
+    else:
+        square = np.square(image - target) if numpy else dr.square(image - target)
+        if loss == "relmse":
+            square = square / (target * target + RELMSE_EPSILON)
+    if numpy:
         return float(np.mean(square, dtype=np.float64))
     return dr.mean(square, axis=None)
 
@@ -460,21 +651,129 @@ def figures(image: np.ndarray, target: np.ndarray, loss: str) -> dict:
             "delta_e_mean": float(np.mean(de)), "delta_e_p95": float(np.percentile(de, 95))}
 
 
+# ---------------------------------------------------------------- the converged reference and the noise floor
+
+def _scene_identity(setup: Setup, scene, material: str) -> dict:
+    """What makes a scene's renders what they are, for the cache key."""
+    if str(scene) == "preview":
+        identity = {"scene": "preview", "depth": MAX_DEPTH}
+    else:
+        import hashlib
+
+        from pbrmodels.scene_files import scene_files
+
+        try:
+            digest = scene_files(scene).digest
+        except Exception:  # noqa: BLE001 - a scene the collector cannot walk: the file's own bytes
+            digest = hashlib.sha256(Path(scene).read_bytes()).hexdigest()
+        identity = {"scene": digest, "material": material}
+    return {**identity, "resolution": list(setup.resolution), "integrator": str(setup.integrator)}
+
+
+def _cache_key(kind: str, reference: dict, identity: dict, variant: str, **fields) -> str:
+    from pbrmodels.fits.cache import reference_key
+
+    return reference_key(reference, variant, json.dumps({"kind": kind, **identity, **fields}, sort_keys=True))
+
+
+def converged_reference(setup: Setup, reference: dict, identity: dict, *, variant: str,
+                        target_error: float = REFERENCE_TARGET_ERROR, max_spp: int = REFERENCE_MAX_SPP,
+                        progress=None) -> tuple[np.ndarray, dict]:
+    """The reference's render until its relative RMS error is at most
+    ``target_error`` (or ``max_spp``), from the cache when it is there.
+
+    Returns ``(image, info)``: the (H, W, 3) float32 mean and ``{"spp",
+    "passes", "error", "target_error", "target_reached", "max_spp",
+    "seconds"`` (of the render), ``"cached"`` (read from the cache this
+    time), ``"seconds_this_time"``}``.
+    """
+    from pbrmodels.atomic import atomic_path
+    from pbrmodels.fits.cache import cache_dir
+    from pbrmodels.render import render_converged
+
+    started = time.perf_counter()
+    key = _cache_key("converged reference", reference, identity, variant, target_error=target_error,
+                     max_spp=max_spp)
+    path = cache_dir() / f"{key}.npz"
+    try:
+        with np.load(path) as data:
+            image, info = data["image"], json.loads(str(data["info"]))
+        if image.shape == (setup.resolution[1], setup.resolution[0], 3):
+            info.update(cached=True, seconds_this_time=round(time.perf_counter() - started, 3))
+            return image.astype(np.float32), info
+    except (OSError, KeyError, ValueError):
+        pass
+    import drjit as dr
+
+    with dr.suspend_grad():
+        result = render_converged(setup.scene, integrator=setup.integrator, target_error=target_error,
+                                  max_spp=max_spp, seed=seed_of(0, _TARGET), progress=progress,
+                                  label="converged reference")
+    meta = result.metadata
+    image = np.ascontiguousarray(result.image[..., :3], np.float32)
+    info = {k: meta[k] for k in ("spp", "passes", "error", "target_error", "target_reached", "max_spp", "seconds")}
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as handle:
+                np.savez(handle, image=image, info=json.dumps(info))
+    except OSError:
+        pass  # an unwritable cache is skipped
+    info.update(cached=False, seconds_this_time=round(time.perf_counter() - started, 3))
+    return image, info
+
+
+def noise_floor(setup: Setup, spp: int, *, cache: tuple | None = None) -> dict:
+    """ΔE2000 (mean, p95) between two renders of ``setup`` at ``spp`` with
+    independent seeds; ``cache`` = (reference, identity, variant) keeps it on disk."""
+    from pbrmodels.fits.cache import load_record, store_record
+
+    key = _cache_key("noise floor", cache[0], cache[1], cache[2], spp=spp) if cache else None
+    if key is not None:
+        record = load_record(key)
+        if record and {"delta_e_mean", "delta_e_p95"} <= set(record):
+            return {**record, "cached": True}
+    de = delta_e_map(_render(setup, spp, seed_of(0, _FLOOR_A)), _render(setup, spp, seed_of(0, _FLOOR_B)))
+    record = {"delta_e_mean": float(np.mean(de)), "delta_e_p95": float(np.percentile(de, 95)), "spp": spp}
+    if key is not None:
+        store_record(key, record)
+    return {**record, "cached": False}
+
+
 # ---------------------------------------------------------------- the optimisation
 
-def _values(names, keys, params, domains) -> dict:
+def _values(names, keys, params) -> dict:
     return {name: _plain(params[key]) for name, key in zip(names, keys)}
+
+
+def checkpoints(steps: int, validations: int = VALIDATIONS) -> list[int]:
+    """The steps after which the iterate is validated: ``validations``
+    evenly spaced ones ending at the last (distinct, at least one).
+
+    Examples
+    --------
+    >>> checkpoints(80)
+    [10, 20, 30, 40, 50, 60, 70, 80]
+    >>> checkpoints(5, 8)
+    [1, 2, 3, 4, 5]
+    """
+    return sorted({max(1, round(steps * j / validations)) for j in range(1, validations + 1)})
 
 
 def optimise(setup: Setup, model: str, start: dict, target: np.ndarray, *, steps: int = STEPS,
              spp: int = SPP, learning_rate: float = LEARNING_RATE, loss: str = IMAGE_LOSS, seed: int = SEED,
-             progress=None) -> tuple[dict, list[dict]]:
-    """Adam on the reparametrized parameters of ``setup.bsdf``.
+             validations: int = VALIDATIONS, validation_spp: int = VALIDATION_SPP,
+             progress=None) -> tuple[dict, list[dict], list[dict]]:
+    """Adam on the reparametrized parameters of ``setup.bsdf``, keeping the
+    best iterate by ΔE2000 against ``target`` on a held-out seed.
 
-    Returns ``(params, history)``: the fitted values of the parameters
-    :func:`fitted_parameters` names (plain floats and lists), and per step
-    ``{"step", "loss", "delta_e_mean", "delta_e_p95", "params"}`` of the
-    render made at that step's parameters.
+    Returns ``(params, history, validation)``: the values of the parameters
+    :func:`fitted_parameters` names (plain floats and lists) at the best
+    validated iterate (the start among them); per step ``{"step", "loss",
+    "delta_e_mean", "delta_e_p95", "params"}`` of the render made at that
+    step's parameters; per validated candidate ``{"step", "delta_e_mean",
+    "delta_e_p95", "params"}`` (step 0 is the start; step k the parameters
+    after k steps), the best one marked ``"best": True``.
     """
     import drjit as dr
     import mitsuba as mi
@@ -488,6 +787,16 @@ def optimise(setup: Setup, model: str, start: dict, target: np.ndarray, *, steps
     for name, key, domain, kind in zip(names, keys, domains, types):
         optimizer[name] = _dr_value(kind, domain.to_y(np.asarray(params[key])))
     reference = mi.TensorXf(np.ascontiguousarray(target, np.float32))
+    validation_seed = seed_of(seed, _VALIDATION)
+    when = set(checkpoints(steps, validations))
+
+    def validate(step: int, values: dict) -> dict:
+        _set_values(setup.bsdf, model, values)
+        de = delta_e_map(_render(setup, validation_spp, validation_seed), target)
+        return {"step": step, "delta_e_mean": float(np.mean(de)), "delta_e_p95": float(np.percentile(de, 95)),
+                "params": values}
+
+    validation = [validate(0, _values(names, keys, params))]
     history = []
     start_time = time.perf_counter()
     for step in range(steps):
@@ -495,7 +804,7 @@ def optimise(setup: Setup, model: str, start: dict, target: np.ndarray, *, steps
         for name, key, domain in zip(names, keys, domains):
             params[key] = domain.to_value(optimizer[name])
         params.update()
-        used = _values(names, keys, params, domains)
+        used = _values(names, keys, params)
         # -- primal and adjoint passes with their own seeds ----------------------
         image = mi.render(setup.scene, params, integrator=setup.integrator, spp=spp,
                           seed=seed_of(seed, _PRIMAL, step), seed_grad=seed_of(seed, _ADJOINT, step))
@@ -514,14 +823,19 @@ def optimise(setup: Setup, model: str, start: dict, target: np.ndarray, *, steps
         if not finite:
             record["skipped"] = "non-finite gradient"
         history.append(record)
+        # -- the iterate after this step, on the held-out seed ----------------------
+        if step + 1 in when:
+            current = {name: _plain(domain.to_value(np.asarray(dr.detach(optimizer[name]), np.float64)))
+                       for name, domain in zip(names, domains)}
+            validation.append(validate(step + 1, current))
         if progress is not None and (step + 1) % max(1, steps // 10) == 0:
             print(f"image-space step {step + 1}/{steps}: loss {record['loss']:.4g}, "
                   f"ΔE2000 mean {record['delta_e_mean']:.3f} "
                   f"({time.perf_counter() - start_time:.0f} s)", file=progress, flush=True)
-    for name, key, domain in zip(names, keys, domains):
-        params[key] = domain.to_value(dr.detach(optimizer[name]))
-    params.update()
-    return _values(names, keys, params, domains), history
+    best = min(validation, key=lambda v: v["delta_e_mean"])
+    best["best"] = True
+    _set_values(setup.bsdf, model, best["params"])
+    return dict(best["params"]), history, validation
 
 
 # ---------------------------------------------------------------- the whole fit
@@ -530,7 +844,8 @@ def optimise(setup: Setup, model: str, start: dict, target: np.ndarray, *, steps
 class ImageSpaceFit:
     """An image-space fit: the JSON record and the images behind its figures
     (``target``, ``start``, ``fit`` renders of the evaluation and the
-    ΔE2000 maps ``delta_e_start``, ``delta_e_fit``)."""
+    ΔE2000 maps ``delta_e_start``, ``delta_e_fit``; ``fit`` is the best
+    image-space iterate, whether or not it is the result)."""
 
     record: dict
     images: dict = field(default_factory=dict)
@@ -539,12 +854,14 @@ class ImageSpaceFit:
 def fit_image_space(model: str, start: dict | None, *, reference: dict | None = None,
                     reference_image: np.ndarray | None = None, reference_image_name: str = "image",
                     scene: str | Path = "preview", material: str = PREVIEW_MATERIAL,
-                    resolution=RESOLUTION, steps: int = STEPS, spp: int = SPP,
+                    resolution=None, steps: int = STEPS, spp: int = SPP,
                     learning_rate: float = LEARNING_RATE, loss: str = IMAGE_LOSS, seed: int = SEED,
-                    reference_spp: int = REFERENCE_SPP, eval_spp: int = EVAL_SPP,
-                    start_name: str = "brdf_space", variant: str = "llvm_ad_rgb",
-                    progress=None) -> ImageSpaceFit:
-    """Fit ``model``'s parameters so that its render matches the target.
+                    reference_error: float = REFERENCE_TARGET_ERROR, reference_max_spp: int = REFERENCE_MAX_SPP,
+                    eval_spp: int = EVAL_SPP, validations: int = VALIDATIONS,
+                    validation_spp: int = VALIDATION_SPP, start_name: str = "brdf_space",
+                    variant: str = "llvm_ad_rgb", progress=None) -> ImageSpaceFit:
+    """Fit ``model``'s parameters so that its render matches the target,
+    and return the fit only where it beats the start beyond the noise.
 
     Parameters
     ----------
@@ -552,16 +869,19 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
     start : starting plugin parameters (a BRDF-space fit's ``params``), or
         None to start from the scene's own material (which must then be a
         ``model``).
-    reference : the reference BSDF (``load_dict``) whose render is the target.
+    reference : the reference BSDF (``load_dict``) whose converged render is the target.
     reference_image : the target itself, (H, W, ≥3) linear RGB, instead of
         ``reference`` (``reference_image_name`` names it in messages).
     scene : ``"preview"`` (:func:`pbrmodels.scenes.material_preview`) or a
         Mitsuba XML file.
     material : the id of the fitted material in a scene file.
-    resolution : (width, height) of the preview; a file's film sets its own.
+    resolution : (width, height): the preview's (default :data:`RESOLUTION`),
+        or a scene file's film scaled to it (:func:`scale_film`; default its own).
     steps, spp, learning_rate, loss, seed : the optimisation (module docstring).
-    reference_spp : samples per pixel of the reference's target render.
-    eval_spp : samples per pixel of the final evaluation's renders.
+    reference_error, reference_max_spp : the converged reference's target
+        relative error and spp limit.
+    eval_spp : samples per pixel of the evaluation's renders and of the noise floor's.
+    validations, validation_spp : the held-out checks that pick the iterate.
     start_name : the key of the start's figures in ``evaluation``
         (``"brdf_space"`` for a BRDF-space fit, ``"scene"`` for the scene's material).
     variant : an ``*_ad_rgb`` variant.
@@ -570,12 +890,18 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
     Returns
     -------
     ImageSpaceFit
-        ``record`` holds ``params``, ``bsdf``, ``fitted``, ``history`` (per
-        step), ``evaluation`` (the figures of the start, under
-        ``start_name``, and of the fit, under ``image_space``: loss, ΔE2000
-        mean and p95), the settings and timings; ``images`` the evaluation's
-        renders and ΔE2000 maps.
+        ``record`` holds ``params`` (the result: the image-space iterate or
+        the start, as ``returned`` says), ``image_space_params`` (the best
+        iterate), ``beats_start``, ``bsdf``, ``fitted``, ``history`` (per
+        step), ``validation`` (per candidate), ``reference`` (the converged
+        render: spp, error, cost, cached), ``noise_floor`` and
+        ``evaluation`` (the figures of the start, under ``start_name``, of
+        the iterate, under ``image_space``, and of the result, under
+        ``returned``: loss, ΔE2000 mean and p95 against the converged
+        reference, each beside the noise floor), the settings and timings;
+        ``images`` the evaluation's renders and ΔE2000 maps.
     """
+    from pbrmodels import limits
     from pbrmodels.fits.fitting import check_model
     from pbrmodels.fits.reference import activate
 
@@ -584,71 +910,101 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
         raise UserError(f"unknown image loss {loss!r}; choose from {', '.join(IMAGE_LOSSES)}")
     if (reference is None) == (reference_image is None):
         raise UserError("give a reference BSDF or a reference image (exactly one) as the target")
-    for label, value in (("steps", steps), ("spp", spp), ("reference spp", reference_spp),
-                         ("evaluation spp", eval_spp)):
-        if not isinstance(value, (int, np.integer)) or value <= 0:
+    for label, value in (("steps", steps), ("spp", spp), ("reference max spp", reference_max_spp),
+                         ("evaluation spp", eval_spp), ("validations", validations),
+                         ("validation spp", validation_spp)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
             raise UserError(f"image-space {label} must be a positive integer, got {value!r}")
     if not (math.isfinite(learning_rate) and learning_rate > 0):
         raise UserError(f"the learning rate must be positive, got {learning_rate}")
+    limits.target_error(reference_error, "reference_error")
     if "ad" not in variant.split("_"):
         raise UserError(f"image-space fits need an autodiff variant (*_ad_rgb), got {variant!r}")
     activate(variant)
     started = time.perf_counter()
-    from pbrmodels import limits
 
-    # -- scenes and the target ------------------------------------------------------
+    # -- scenes, the converged target and the noise floor ---------------------------
     setup = model_setup(model, scene, material, start, resolution)
-    limits.check_render(*setup.resolution, max(spp, reference_spp, eval_spp), passes=False)
-    if start is None:
-        current = mi_params_of(setup.bsdf, model)
-    else:
-        current = dict(start)
+    limits.check_render(*setup.resolution, max(spp, validation_spp), passes=False)
+    current = mi_params_of(setup.bsdf, model) if start is None else dict(start)
+    start_values = {k: current[k] for k in fitted_parameters(model, current)}
     if reference_image is not None:
         target = check_target_image(reference_image, setup.resolution, reference_image_name)
-        reference_render = None
+        reference_info = None
+        floor = {**noise_floor(setup, eval_spp), "of": "two renders of the start (no reference to re-render)"}
     else:
         reference_render = reference_setup(reference, scene, material, resolution)
-        target = _render(reference_render, reference_spp, seed_of(seed, _TARGET))
+        identity = _scene_identity(reference_render, scene, material)
+        target, reference_info = converged_reference(reference_render, reference, identity, variant=variant,
+                                                     target_error=reference_error,
+                                                     max_spp=reference_max_spp, progress=progress)
+        floor = {**noise_floor(reference_render, eval_spp, cache=(reference, identity, variant)),
+                 "of": "two renders of the reference"}
+        del reference_render
     setup_seconds = time.perf_counter() - started
 
-    # -- optimise -------------------------------------------------------------------------
-    start_values = {k: current[k] for k in fitted_parameters(model, current)}
+    # -- optimise, keeping the best iterate on held-out seeds ---------------------------
     begin = time.perf_counter()
-    fitted, history = optimise(setup, model, current, target, steps=steps, spp=spp,
-                               learning_rate=learning_rate, loss=loss, seed=seed, progress=progress)
+    fitted, history, validation = optimise(
+        setup, model, current, target, steps=steps, spp=spp, learning_rate=learning_rate, loss=loss, seed=seed,
+        validations=validations, validation_spp=validation_spp, progress=progress)
     loop_seconds = time.perf_counter() - begin
-    final = {**current, **fitted}
 
-    # -- evaluate start and fit at equal settings, fresh seeds -------------------------
-    images = {}
-    evaluation_target = target if reference_render is None else \
-        _render(reference_render, eval_spp, seed_of(seed, _EVAL_TARGET))
-    images["target"] = evaluation_target
-    evaluation = {"spp": eval_spp, "against": "reference image" if reference_render is None else
-                  f"reference rendered at {eval_spp} spp"}
+    # -- evaluate start and iterate with one more fresh seed, shared ----------------------
+    evaluation_seed = seed_of(seed, _EVAL)
+    images = {"target": target}
     _set_values(setup.bsdf, model, start_values)
-    images["start"] = _render(setup, eval_spp, seed_of(seed, _EVAL_START))
+    images["start"] = _render(setup, eval_spp, evaluation_seed)
     _set_values(setup.bsdf, model, fitted)
-    images["fit"] = _render(setup, eval_spp, seed_of(seed, _EVAL_FIT))
-    evaluation[start_name] = figures(images["start"], evaluation_target, loss)
-    evaluation["image_space"] = figures(images["fit"], evaluation_target, loss)
-    images["delta_e_start"] = delta_e_map(images["start"], evaluation_target)
-    images["delta_e_fit"] = delta_e_map(images["fit"], evaluation_target)
-
+    images["fit"] = _render(setup, eval_spp, evaluation_seed)
+    beside = {"noise_floor_mean": floor["delta_e_mean"], "noise_floor_p95": floor["delta_e_p95"]}
+    of_start = {**figures(images["start"], target, loss), **beside}
+    of_fit = {**figures(images["fit"], target, loss), **beside}
+    images["delta_e_start"] = delta_e_map(images["start"], target)
+    images["delta_e_fit"] = delta_e_map(images["fit"], target)
+    improvement = of_start["delta_e_mean"] - of_fit["delta_e_mean"]
+    beats = bool(improvement > floor["delta_e_mean"])
+    returned = "image_space" if beats else start_name
+    result = {**current, **(fitted if beats else start_values)}
+    evaluation = {
+        "spp": eval_spp,
+        "against": ("reference image" if reference_info is None else
+                    f"the converged reference ({reference_info['spp']} spp, relative error "
+                    f"{reference_info['error']})"),
+        "noise_floor": floor,
+        start_name: of_start,
+        "image_space": of_fit,
+        "returned": of_fit if beats else of_start,
+        "improvement": {"delta_e_mean": improvement, "delta_e_p95": of_start["delta_e_p95"] - of_fit["delta_e_p95"]},
+        "beats_start": beats,
+    }
     record = {
-        "params": final,
-        "bsdf": {k: v for k, v in model_bsdf(model, final).items() if k != "id"},
+        "params": result,
+        "bsdf": {k: v for k, v in model_bsdf(model, result).items() if k != "id"},
+        "returned": returned,
+        "beats_start": beats,
+        "verdict": (f"the image-space fit is better than the {start_name.replace('_', '-')} start by "
+                    f"{improvement:.3f} mean ΔE2000, more than the noise floor {floor['delta_e_mean']:.3f}"
+                    if beats else
+                    f"the image-space fit is not better than the {start_name.replace('_', '-')} start by more than "
+                    f"the noise floor ({improvement:.3f} vs {floor['delta_e_mean']:.3f} mean ΔE2000): "
+                    "the result is the start"),
+        "image_space_params": {**current, **fitted},
         "fitted": list(fitted),
         "start": start_values,
         "start_name": start_name,
         "model": model,
         "scene": setup.description,
         "material": PREVIEW_MATERIAL if str(scene) == "preview" else material,
-        "target": reference_image_name if reference_render is None else "reference render",
+        "target": reference_image_name if reference_info is None else "converged reference render",
+        "reference": reference_info,
+        "noise_floor": floor,
         "resolution": list(setup.resolution),
         "steps": steps,
         "spp": spp,
-        "reference_spp": None if reference_render is None else reference_spp,
+        "best_step": next(v["step"] for v in validation if v.get("best")),
+        "validation": validation,
+        "validation_spp": validation_spp,
         "learning_rate": learning_rate,
         "learning_rate_final": learning_rate * 0.1,
         "optimizer": "mi.ad.Adam",
@@ -663,6 +1019,24 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
         "seconds_per_step": round(loop_seconds / steps, 4),
     }
     return ImageSpaceFit(record, images)
+
+
+def summary(record: dict) -> str:
+    """The one-line summary of an image-space ``record`` (the CLI prints it):
+    the result's shape parameter, the ΔE2000 of start and fit beside the
+    noise floor, and whether the fit beats the start beyond it."""
+    evaluation, floor = record["evaluation"], record["noise_floor"]
+    start, final = evaluation[record["start_name"]], evaluation["image_space"]
+    shape = {k: v for k, v in record["params"].items() if k in ("n", "m")}
+    name = record["start_name"].replace("_", "-")
+    verdict = ("better than the start beyond the noise: the image-space fit is the result" if record["beats_start"]
+               else f"not better than the start beyond the noise: the result is the {name} start")
+    return (f"{record['model']} image space: " + ", ".join(f"{k} = {v:.5g}" for k, v in shape.items())
+            + (", " if shape else "")
+            + f"ΔE2000 mean {start['delta_e_mean']:.3f} → {final['delta_e_mean']:.3f}, "
+            f"p95 {start['delta_e_p95']:.2f} → {final['delta_e_p95']:.2f} "
+            f"(noise floor {floor['delta_e_mean']:.3f} / {floor['delta_e_p95']:.2f} at {evaluation['spp']} spp); "
+            + verdict)
 
 
 def mi_params_of(bsdf, model: str) -> dict:

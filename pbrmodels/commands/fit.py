@@ -11,7 +11,10 @@ and adds ΔE2000 statistics. The fitting itself is :mod:`pbrmodels.fits`.
 (:mod:`pbrmodels.fits.image_space`): the model's render of a scene (the
 material preview, or ``--scene FILE.xml``) is matched to the reference's;
 ``--reference-image REF.exr --scene FILE.xml --material ID`` matches the
-material ``ID`` of the scene to a given image instead.
+material ``ID`` of the scene to a given image instead. The reference is
+rendered converged (``--target-error``, cached), every ΔE2000 is reported
+beside the noise floor, and the result is the image-space fit only where it
+beats the start by more than that floor.
 """
 
 from __future__ import annotations
@@ -69,9 +72,14 @@ def add_arguments(parser):
     image.add_argument("--steps", type=int, metavar="N", help="optimisation steps (80)")
     image.add_argument("--spp", type=int, metavar="S", help="samples per pixel of each step (16)")
     image.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"),
-                       help="preview size (256 192); a scene file's film sets its own")
-    image.add_argument("--image-loss", choices=("relmse", "l2"),
-                       help="relative MSE (default) or L2 of the linear RGB images")
+                       help="preview size (256 192); with --scene FILE.xml, scales the file's film to W×H, "
+                            "which must keep its aspect ratio (e.g. 240 180 for a 960×720 film)")
+    image.add_argument("--image-loss", choices=("lab", "relmse", "l2"),
+                       help="squared CIELAB difference (default), relative MSE or L2 of the linear RGB images")
+    image.add_argument("--target-error", type=float, metavar="E",
+                       help="relative error the converged reference is rendered to (0.01; cached)")
+    image.add_argument("--eval-spp", type=int, metavar="S",
+                       help="samples per pixel of the evaluation and noise-floor renders (1024)")
     image.add_argument("--learning-rate", type=float, metavar="LR", help="Adam's initial step (0.1)")
     image.add_argument("--seed", type=int, metavar="SEED", help="seed of the renders' seeds (0)")
 
@@ -162,14 +170,12 @@ def _image_space_options(args) -> dict | None:
     from pbrmodels.fits import image_space as isp
 
     given = [name for name in ("scene", "material", "steps", "spp", "resolution", "image_loss",
-                               "learning_rate", "seed") if getattr(args, name) is not None]
+                               "learning_rate", "seed", "target_error", "eval_spp") if getattr(args, name) is not None]
     if not (args.image_space or args.reference_image):
         if given:
             raise UserError(f"--{given[0].replace('_', '-')} applies to image-space fits: add --image-space")
         return None
     scene = args.scene or "preview"
-    if scene != "preview" and args.resolution is not None:
-        raise UserError("--resolution sizes the preview; a scene file's film sets its own size")
     if scene == "preview" and args.material is not None:
         raise UserError("--material names a bsdf of --scene FILE.xml (the preview's material is the model)")
     if scene != "preview" and args.material is None:
@@ -180,14 +186,20 @@ def _image_space_options(args) -> dict | None:
         "steps": limits.positive_int(args.steps if args.steps is not None else isp.STEPS, "--steps",
                                      maximum=100_000),
         "spp": limits.spp(args.spp if args.spp is not None else isp.SPP, "--spp"),
-        "resolution": limits.resolution(args.resolution or isp.RESOLUTION, "--resolution"),
+        "resolution": (limits.resolution(args.resolution, "--resolution") if args.resolution is not None
+                       else isp.RESOLUTION if scene == "preview" else None),
         "loss": args.image_loss or isp.IMAGE_LOSS,
         "learning_rate": limits.positive_float(args.learning_rate if args.learning_rate is not None
                                                else isp.LEARNING_RATE, "--learning-rate", maximum=10.0),
         "seed": limits.seed(args.seed if args.seed is not None else isp.SEED),
+        "eval_spp": limits.spp(args.eval_spp if args.eval_spp is not None else isp.EVAL_SPP, "--eval-spp"),
     }
-    limits.check_render(*options["resolution"], max(options["spp"], isp.REFERENCE_SPP, isp.EVAL_SPP),
-                        passes=False)
+    if args.target_error is not None:
+        if args.reference is None:
+            raise UserError("--target-error sets how far the reference render converges: it needs --reference")
+        options["reference_error"] = limits.target_error(args.target_error, "--target-error")
+    if options["resolution"] is not None:
+        limits.check_render(*options["resolution"], max(options["spp"], isp.VALIDATION_SPP), passes=False)
     out = ensure_outputs(args)
     target = None
     if args.reference_image:
@@ -244,10 +256,7 @@ def _run_image_space(args, brdf_fit: dict | None, options: dict) -> int:
         result["image_space"]["plot"] = str(args.plot)
     with atomic_path(out) as tmp:
         Path(tmp).write_text(json.dumps(result, indent=1) + "\n")
-    record = fitted.record
-    shape = {k: v for k, v in record["params"].items() if k in ("n", "m")}
-    start, final = record["evaluation"][record["start_name"]], record["evaluation"]["image_space"]
-    print(f"{args.model} image space: " + ", ".join(f"{k} = {v:.5g}" for k, v in shape.items())
-          + (", " if shape else "") + f"ΔE2000 mean {start['delta_e_mean']:.3f} → {final['delta_e_mean']:.3f} "
-          f"(p95 {start['delta_e_p95']:.2f} → {final['delta_e_p95']:.2f}) → {out}")
+    from pbrmodels.fits.image_space import summary
+
+    print(f"{summary(fitted.record)} → {out}")
     return 0
