@@ -14,8 +14,12 @@ per loss over the references every loss has finished, and
 are interleaved (materials, distributions and roughnesses alternate), so a
 partial table compares the first two on a spread of the grid.
 
-    nice python benchmarks/image_losses.py --rows rows.jsonl [--resolution 96 72] [--steps 40]
-        [--eval-spp 512] [--losses lab relmse l2] [--table]
+    nice python benchmarks/image_losses.py --rows rows.jsonl [--resolution 64 48] [--steps 30]
+        [--eval-spp 512] [--reference-error 0.02] [--losses lab relmse l2] [--shard K N] [--table]
+
+``--shard K N`` runs every N-th reference from the K-th (so N
+processes share the grid, each with its own ``--rows`` file); ``--table``
+reads every ``--rows`` file given.
 
 The image-space figures are those of the best validated iterate (the
 ``image_space`` evaluation), whether or not it beat the start beyond the
@@ -78,7 +82,8 @@ def run_row(reference, model, loss, args, brdf_cache) -> dict:
             brdf_cache[key] = fit(model, reference)["params"]
     begin = time.perf_counter()
     result = fit_image_space(model, brdf_cache[key], reference=reference, resolution=tuple(args.resolution),
-                             steps=args.steps, eval_spp=args.eval_spp, loss=loss, seed=args.seed)
+                             steps=args.steps, eval_spp=args.eval_spp, loss=loss, seed=args.seed,
+                             reference_error=args.reference_error)
     record = result.record
     evaluation = record["evaluation"]
     return {"reference": reference, "model": model, "loss": loss,
@@ -89,7 +94,7 @@ def run_row(reference, model, loss, args, brdf_cache) -> dict:
             "reference_spp": record["reference"]["spp"], "reference_cached": record["reference"]["cached"],
             "seconds": round(time.perf_counter() - begin, 1), "settings": {
                 "resolution": list(args.resolution), "steps": args.steps, "eval_spp": args.eval_spp,
-                "seed": args.seed}}
+                "seed": args.seed, "reference_error": args.reference_error}}
 
 
 def write_tables(rows: dict, losses, command: str) -> None:
@@ -144,18 +149,24 @@ def write_tables(rows: dict, losses, command: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rows", type=Path, required=True, help="JSON lines file the rows are appended to")
-    parser.add_argument("--resolution", type=int, nargs=2, default=(96, 72), metavar=("W", "H"))
-    parser.add_argument("--steps", type=int, default=40)
+    parser.add_argument("--rows", type=Path, nargs="+", required=True,
+                        help="JSON lines file the rows are appended to (with --table: every file to read)")
+    parser.add_argument("--resolution", type=int, nargs=2, default=(64, 48), metavar=("W", "H"))
+    parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--eval-spp", type=int, default=512)
+    parser.add_argument("--reference-error", type=float, default=0.02)
+    parser.add_argument("--shard", type=int, nargs=2, default=(0, 1), metavar=("K", "N"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--losses", nargs="+", default=["lab", "relmse", "l2"])
     parser.add_argument("--table", action="store_true", help="only write the tables from the rows so far")
     args = parser.parse_args()
     command = "python benchmarks/image_losses.py " + " ".join(
         [f"--resolution {args.resolution[0]} {args.resolution[1]}", f"--steps {args.steps}",
-         f"--eval-spp {args.eval_spp}", "--losses " + " ".join(args.losses)])
-    rows = read_rows(args.rows)
+         f"--eval-spp {args.eval_spp}", f"--reference-error {args.reference_error}",
+         "--losses " + " ".join(args.losses)])
+    rows = {}
+    for path in args.rows:
+        rows.update(read_rows(path))
     if not args.table:
         import pbrmodels
 
@@ -164,13 +175,15 @@ def main() -> None:
         brdf_cache = {}
         passes = [[loss for loss in args.losses if loss != "l2"], [loss for loss in args.losses if loss == "l2"]]
         for losses in passes:
-            for reference, model in grid():
+            for index, (reference, model) in enumerate(grid()):
+                if (index // len(MODELS)) % args.shard[1] != args.shard[0]:
+                    continue
                 for loss in losses:
                     if row_key(reference, model, loss) in rows:
                         continue
                     row = run_row(reference, model, loss, args, brdf_cache)
                     rows[row_key(reference, model, loss)] = row
-                    with args.rows.open("a") as handle:
+                    with args.rows[0].open("a") as handle:
                         handle.write(json.dumps(row) + "\n")
                     print(f"{reference['material']} {reference['distribution']} {reference['alpha']} {model} {loss}: "
                           f"{row['start']['delta_e_mean']:.3f} → {row['fit']['delta_e_mean']:.3f} "

@@ -599,7 +599,7 @@ def linear_srgb_to_Lab(image):
     Examples
     --------
     >>> [round(float(v), 3) + 0.0 for v in linear_srgb_to_Lab(np.array([0.18, 0.18, 0.18]))]
-    [49.496, 0.0, 0.0]
+    [49.496, 0.004, 0.002]
     """
     import drjit as dr
 

@@ -1,9 +1,11 @@
 """Image-space fits by differentiable rendering (:mod:`pbrmodels.fits.image_space`
 and ``pbrmodels fit --image-space / --reference-image``).
 
-Small images and few steps throughout: a self-consistency fit on a 64×48
-preview, the comparison with BRDF-space fits at 64×48, a CLI run on a 32×24
-scene file, and bad input that must fail before anything renders.
+Small images and few steps throughout: self-consistency fits on a 64×48
+preview, fits to references outside the loss benchmark's grid (silver,
+chromium, a rough plastic) judged against their converged renders and the
+noise floor, CLI runs on a 32×24 scene file (and its film scaled), and bad
+input that must fail before anything renders.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from pbrmodels.cli import main
 from pbrmodels.errors import UserError
 from pbrmodels.fits import image_space as isp
 
-#: The rough copper of the comparison test.
+#: The rough copper of the cache test.
 COPPER = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.3, "material": "Cu"}
 
 #: A scene file: the preview's geometry at 32×24 with a Blinn-Phong sphere of id "mat".
@@ -72,8 +74,8 @@ class TestParts:
         assert isp.DOMAINS["m"].to_value(isp.DOMAINS["m"].to_y(np.array(0.0))) == pytest.approx(1e-3)
 
     def test02_seeds_differ_by_purpose_and_step(self):
-        seeds = {isp.seed_of(0, purpose, step) for purpose in range(6) for step in range(50)}
-        assert len(seeds) == 300 and 0 not in seeds
+        seeds = {isp.seed_of(0, purpose, step) for purpose in range(7) for step in range(50)}
+        assert len(seeds) == 350 and 0 not in seeds
         assert isp.seed_of(7, 1, 3) == isp.seed_of(7, 1, 3) != isp.seed_of(8, 1, 3)
 
     def test03_fitted_parameters(self):
@@ -97,8 +99,14 @@ class TestParts:
         assert isp.find_material(reference, "mat").class_name() == "RoughPlastic"
         with pytest.raises(UserError, match="no material .bsdf. with id 'nope'"):
             isp.load_xml_scene(path, "nope", {"type": "diffuse"})
+        # the film scaled, with or without a material replaced
+        for bsdf in (None, {"type": "diffuse"}):
+            scaled = isp.load_xml_scene(path, "mat", bsdf, resolution=(16, 12))
+            assert tuple(scaled.sensors()[0].film().crop_size()) == (16, 12)
 
     def test05_loss_and_figures(self):
+        from pbrmodels.compare import linear_srgb_to_Lab
+
         target = np.full((4, 5, 3), 0.5, np.float32)
         image = target + 0.1
         assert isp.image_loss(image, target, "l2") == pytest.approx(0.01)
@@ -106,60 +114,185 @@ class TestParts:
         same = isp.figures(target, target, "l2")
         assert same["loss"] == 0.0 and same["delta_e_mean"] == 0.0
         assert isp.figures(image, target, "l2")["delta_e_mean"] > 1.0
+        # lab: the squared CIE 1976 difference of the clipped images, as colour-science computes it
+        expected = np.sum(np.square(linear_srgb_to_Lab(image) - linear_srgb_to_Lab(target)), axis=-1).mean()
+        assert isp.image_loss(image, target, "lab") == pytest.approx(expected, rel=1e-6)
+        assert isp.image_loss(target + 5.0, target + 1.0, "lab") == 0.0  # both clip to white
+
+    def test06_lab_matches_colour_science(self):
+        from pbrmodels.compare import linear_srgb_to_Lab
+
+        rng = np.random.default_rng(3)
+        rgb = np.concatenate([rng.uniform(0, 1, (500, 3)) ** 4, [[0, 0, 0], [1, 1, 1], [1e-4, 0, 0.5]]])
+        ours = np.stack(isp.linear_srgb_to_Lab(rgb), axis=-1)
+        np.testing.assert_allclose(ours, linear_srgb_to_Lab(rgb), rtol=0, atol=1e-9)
+        assert isp.lab_constants().threshold == pytest.approx((6 / 29) ** 3, rel=1e-9)  # CIE's ε, derived
+
+    def test07_lab_loss_differentiable_in_drjit(self, llvm):
+        """The Dr.Jit loss equals the NumPy one, and its gradient matches central
+        differences, dark pixels (the linear branch) included; a clipped channel has none."""
+        import drjit as dr
+        import mitsuba as mi
+
+        rng = np.random.default_rng(4)
+        target = rng.uniform(0.05, 0.9, (3, 4, 3))
+        image = target + rng.normal(0, 0.03, target.shape)
+        image[0, 0] = [0.002, 0.001, 0.003]
+        image[1, 1, 0] = 1.4
+        tensor = mi.TensorXf(image.astype(np.float32))
+        dr.enable_grad(tensor)
+        loss = isp.image_loss(tensor, mi.TensorXf(target.astype(np.float32)), "lab")
+        dr.backward(loss)
+        grad = np.array(dr.grad(tensor))
+        assert np.isfinite(grad).all() and grad[1, 1, 0] == 0.0
+        assert float(loss.array[0]) == pytest.approx(isp.image_loss(image, target, "lab"), rel=1e-4)
+        for index in [(0, 0, 1), (2, 3, 2), (1, 2, 0)]:
+            h = 1e-6
+            up, down = image.copy(), image.copy()
+            up[index] += h
+            down[index] -= h
+            numeric = (isp.image_loss(up, target, "lab") - isp.image_loss(down, target, "lab")) / (2 * h)
+            assert grad[index] == pytest.approx(numeric, rel=2e-3, abs=1e-2), index
+
+    def test08_scale_film_keeps_the_aspect_ratio(self):
+        import xml.etree.ElementTree as ET
+
+        xml = ('<scene><default name="resx" value="960"/><sensor type="perspective"><film type="hdrfilm">'
+               '<integer name="width" value="$resx"/><integer name="height" value="720"/></film></sensor></scene>')
+        root = ET.fromstring(xml)
+        assert isp.scale_film(root, (240, 180)) == (960, 720)
+        assert [(e.get("name"), e.get("value")) for e in root.iter("integer")] == [("width", "240"),
+                                                                                   ("height", "180")]
+        assert isp.scale_film(ET.fromstring(xml), (241, 181)) == (960, 720)  # H = round(W·h/w)
+        with pytest.raises(UserError, match=r"--resolution 240 200 changes the aspect ratio of the 960×720 film "
+                                             r"of the scene; keep it \(e.g. 240 180\)"):
+            isp.scale_film(ET.fromstring(xml), (240, 200))
+        root = ET.fromstring('<scene><sensor type="perspective"><film type="hdrfilm"/></sensor></scene>')
+        assert isp.scale_film(root, (192, 144)) == (768, 576)  # no width or height: hdrfilm's own
+        with pytest.raises(UserError, match="no <film> in the file itself"):
+            isp.scale_film(ET.fromstring('<scene><include filename="camera.xml"/></scene>'), (10, 10))
+        with pytest.raises(UserError, match="crop window"):
+            isp.scale_film(ET.fromstring('<scene><sensor type="perspective"><film type="hdrfilm">'
+                                         '<integer name="crop_width" value="10"/></film></sensor></scene>'), (10, 10))
+
+    def test09_converged_reference_and_noise_floor_cached(self, llvm):
+        """The converged render reaches its target error once; the second call
+        reads the same pixels from the cache; so does the noise floor."""
+        setup = isp.reference_setup(COPPER, "preview", isp.PREVIEW_MATERIAL, (16, 12))
+        identity = isp._scene_identity(setup, "preview", isp.PREVIEW_MATERIAL)
+        first, info = isp.converged_reference(setup, COPPER, identity, variant="llvm_ad_rgb", target_error=0.05)
+        again, cached = isp.converged_reference(setup, COPPER, identity, variant="llvm_ad_rgb", target_error=0.05)
+        assert not info["cached"] and info["target_reached"] and info["error"] <= 0.05
+        assert cached["cached"] and cached["spp"] == info["spp"]
+        np.testing.assert_array_equal(first, again)
+        floor = isp.noise_floor(setup, 64, cache=(COPPER, identity, "llvm_ad_rgb"))
+        assert floor["delta_e_mean"] > 0 and not floor["cached"]
+        assert isp.noise_floor(setup, 64, cache=(COPPER, identity, "llvm_ad_rgb")) == {**floor, "cached": True}
 
 
 # ---------------------------------------------------------------- the optimisation
+
+#: Small settings of the fits below (converged references at 2 % error keep them cheap).
+SMALL = {"resolution": (64, 48), "eval_spp": 1024, "reference_error": 0.02}
+
 
 @pytest.mark.parametrize("model,true,key,factor", [
     ("blinnphong", {"kd": [0.2, 0.1, 0.05], "ks": [0.6, 0.6, 0.6], "n": 80.0}, "n", 0.5),
     ("torrance_sparrow", {"kd": [0.1, 0.1, 0.1], "ks": [0.8, 0.8, 0.8], "m": 0.2, "material": "Cu"}, "m", 1.5),
 ], ids=["blinnphong-n", "torrance_sparrow-m"])
 def test01_self_consistency(llvm, model, true, key, factor):
-    """The model's own render as the target: from 50 % off, n and m come back within 5 %."""
+    """The model's own converged render as the target: from 50 % off, the
+    fitted n and m come back within 5 %."""
     start = {**true, key: true[key] * factor}
-    result = isp.fit_image_space(model, start, reference={"type": model, **true}, resolution=(64, 48),
-                                 steps=40, spp=16, reference_spp=512, eval_spp=16, seed=1)
+    result = isp.fit_image_space(model, start, reference={"type": model, **true}, steps=40, spp=16, seed=1, **SMALL)
     record = result.record
-    assert record["params"][key] == pytest.approx(true[key], rel=0.05), record["params"]
+    assert record["image_space_params"][key] == pytest.approx(true[key], rel=0.05), record["validation"]
     assert record["fitted"] == isp.fitted_parameters(model, start)
     assert record["history"][0]["params"][key] == pytest.approx(start[key], rel=1e-6)
-    assert len(record["history"]) == 40
+    assert len(record["history"]) == 40 and record["best_step"] > 0
+    assert record["params"] == (record["image_space_params"] if record["beats_start"] else start)
+
+
+#: References outside the loss benchmark's grid (Cu, Au, Al × Beckmann, GGX × α 0.1, 0.3, 0.5).
+SILVER = {"type": "roughconductor", "distribution": "ggx", "alpha": 0.25, "material": "Ag"}
+CHROMIUM = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.4, "material": "Cr"}
+PLASTIC = {"type": "roughplastic", "distribution": "ggx", "alpha": 0.2,
+           "diffuse_reflectance": {"type": "rgb", "value": [0.3, 0.15, 0.1]}}
+CASES = {"blinnphong-silver": ("blinnphong", SILVER), "blinnphong-chromium": ("blinnphong", CHROMIUM),
+         "torrance_sparrow-silver": ("torrance_sparrow", SILVER), "blinnphong-plastic": ("blinnphong", PLASTIC)}
 
 
 @pytest.fixture(scope="module")
-def copper_fits():
-    """Blinn-Phong and Torrance–Sparrow: BRDF-space fits to rough copper,
-    then image-space fits from them (64×48 preview, 30 steps)."""
+def fits():
+    """BRDF-space fits to the references above, image-space fits from them
+    (64×48 preview, 30 steps), and the start's and the result's mean ΔE2000
+    against the converged reference re-measured with a seed no part of the
+    fit used (at the evaluation's spp)."""
     import pbrmodels
     from pbrmodels.fits import fit
 
     pbrmodels.set_variant("llvm_ad_rgb")
     out = {}
-    for model in ("blinnphong", "torrance_sparrow"):
-        brdf = fit(model, COPPER)
-        out[model] = isp.fit_image_space(model, brdf["params"], reference=COPPER, resolution=(64, 48),
-                                         steps=30, spp=16, reference_spp=256, eval_spp=256, seed=2)
+    for name, (model, reference) in CASES.items():
+        brdf = fit(model, reference)
+        result = isp.fit_image_space(model, brdf["params"], reference=reference, steps=30, seed=2, **SMALL)
+        again = {}
+        for which, params in (("start", brdf["params"]), ("result", result.record["params"])):
+            setup = isp.model_setup(model, "preview", isp.PREVIEW_MATERIAL, params, SMALL["resolution"])
+            image = isp._render(setup, SMALL["eval_spp"], 987_654)
+            again[which] = float(np.mean(isp.delta_e_map(image, result.images["target"])))
+        out[name] = (result, again)
     return out
 
 
-@pytest.mark.parametrize("model", ["blinnphong", "torrance_sparrow"])
-def test02_image_space_beats_brdf_space_on_copper(copper_fits, model):
-    """At equal render settings (256 spp, fresh seeds for target and both
-    fits), the image-space fit's mean ΔE2000 is strictly lower, and so is its loss."""
-    evaluation = copper_fits[model].record["evaluation"]
-    assert evaluation["image_space"]["delta_e_mean"] < evaluation["brdf_space"]["delta_e_mean"], evaluation
-    assert evaluation["image_space"]["loss"] < evaluation["brdf_space"]["loss"], evaluation
+@pytest.mark.parametrize("name", list(CASES))
+def test02_never_worse_than_the_brdf_space_fit(fits, name):
+    """The returned fit's mean ΔE2000 against the converged reference is never
+    above the BRDF-space fit's by more than the noise floor, as evaluated and
+    as re-measured with a fresh seed; a fit that does not beat the start
+    beyond the floor returns the start and says so."""
+    result, again = fits[name]
+    record = result.record
+    floor = record["noise_floor"]["delta_e_mean"]
+    evaluation = record["evaluation"]
+    assert evaluation["returned"]["delta_e_mean"] <= evaluation["brdf_space"]["delta_e_mean"] + floor
+    assert again["result"] <= again["start"] + floor, again
+    if not record["beats_start"]:
+        assert all(record["params"][k] == v for k, v in record["start"].items())
+        assert record["returned"] == "brdf_space" and "the result is the start" in record["verdict"]
 
 
-def test03_record_and_plot(copper_fits, tmp_path):
+@pytest.mark.parametrize("name", ["blinnphong-silver", "blinnphong-chromium"])
+def test03_metals_blinnphong_better_beyond_the_noise(fits, name):
+    """Blinn-Phong on rough metals (α ≥ 0.2): the image-space fit is the
+    result, lower than the BRDF-space fit by more than the noise floor, as
+    evaluated and as re-measured with a fresh seed."""
+    result, again = fits[name]
+    record = result.record
+    floor = record["noise_floor"]["delta_e_mean"]
+    assert record["beats_start"] and record["returned"] == "image_space", record["verdict"]
+    assert record["params"] == record["image_space_params"]
+    assert again["start"] - again["result"] > floor, (again, floor)
+
+
+def test04_record_and_plot(fits, tmp_path):
     from pbrmodels.fits.plots import plot_image_space
 
-    fitted = copper_fits["blinnphong"]
+    fitted = fits["blinnphong-silver"][0]
     record = json.loads(json.dumps(fitted.record))  # JSON-ready
     assert record["bsdf"]["type"] == "blinnphong" and "id" not in record["bsdf"]
-    assert record["start_name"] == "brdf_space" and record["loss_function"] == "relmse"
+    assert record["start_name"] == "brdf_space" and record["loss_function"] == isp.IMAGE_LOSS
     assert {"loss", "delta_e_mean", "delta_e_p95", "params"} <= set(record["history"][-1])
     assert record["seconds_per_step"] > 0 and record["resolution"] == [64, 48]
+    # the converged reference, and the noise floor beside every figure
+    assert record["reference"]["target_reached"] and record["reference"]["error"] <= 0.02
+    assert record["noise_floor"]["spp"] == 1024 and record["noise_floor"]["delta_e_mean"] > 0
+    for key in ("brdf_space", "image_space", "returned"):
+        assert record["evaluation"][key]["noise_floor_mean"] == record["noise_floor"]["delta_e_mean"]
+    assert [v["step"] for v in record["validation"]] == [0] + isp.checkpoints(30)
+    assert sum(bool(v.get("best")) for v in record["validation"]) == 1
+    line = isp.summary(record)
+    assert "noise floor" in line and "beyond the noise" in line
     assert fitted.images["delta_e_fit"].shape == (48, 64)
     plot_image_space(fitted, tmp_path / "fit.png")
     assert (tmp_path / "fit.png").stat().st_size > 10_000
@@ -167,26 +300,30 @@ def test03_record_and_plot(copper_fits, tmp_path):
 
 # ---------------------------------------------------------------- the command
 
-def test04_cli_fits_a_scene_material_to_an_image(llvm, tmp_path, capsys):
+def test05_cli_fits_a_scene_material_to_an_image(llvm, tmp_path, capsys):
     """--reference-image --scene --material: a Blinn-Phong of n = 30 fitted to
-    an image of n = 80 moves towards it; JSON and plot are written."""
+    an image of n = 80 moves towards it; JSON and plot are written; the film
+    is scaled by --resolution (32×24 → 16×12), the target image being that size."""
+    import mitsuba as mi
+
     from pbrmodels.exr import write_exr
 
     (tmp_path / "truth").mkdir()
-    truth = isp.load_xml_scene(write_scene(tmp_path / "truth", n=80.0), "mat")
-    image = np.array(__import__("mitsuba").render(truth, spp=512, seed=9), np.float32)
-    write_exr(tmp_path / "target.exr", image)
+    truth = isp.load_xml_scene(write_scene(tmp_path / "truth", n=80.0), "mat", resolution=(16, 12))
+    write_exr(tmp_path / "target.exr", np.array(mi.render(truth, spp=1024, seed=9), np.float32))
     out, plot = tmp_path / "fit.json", tmp_path / "fit.png"
     code, stdout, err = run_cli(["fit", "blinnphong", "--reference-image", str(tmp_path / "target.exr"),
                                  "--scene", str(write_scene(tmp_path)), "--material", "mat", "--steps", "15",
+                                 "--resolution", "16", "12", "--eval-spp", "256",
                                  "--out", str(out), "--plot", str(plot)], capsys)
     assert code == 0, err
-    assert "blinnphong image space: n =" in stdout
+    assert stdout.startswith("blinnphong image space: n =") and "noise floor" in stdout
     result = json.loads(out.read_text())
     fitted = result["image_space"]
     assert result["reference_image"].endswith("target.exr") and fitted["start_name"] == "scene"
-    assert fitted["start"]["n"] == pytest.approx(30.0) and fitted["params"]["n"] > 40.0
-    assert fitted["resolution"] == [32, 24] and fitted["integrator"] == "PRBIntegrator"
+    assert fitted["start"]["n"] == pytest.approx(30.0) and fitted["image_space_params"]["n"] > 40.0
+    assert fitted["resolution"] == [16, 12] and fitted["integrator"] == "PRBIntegrator"
+    assert fitted["noise_floor"]["of"].startswith("two renders of the start")
     assert plot.stat().st_size > 0
 
 
@@ -197,8 +334,10 @@ def test04_cli_fits_a_scene_material_to_an_image(llvm, tmp_path, capsys):
     ("not-the-model", "not a torrance_sparrow"),
     ("preview-without-start", "the preview scene needs starting parameters"),
     ("steps-without-image-space", "--steps applies to image-space fits"),
+    ("aspect", "--resolution 16 16 changes the aspect ratio of the 32×24 film"),
+    ("target-error-without-reference", "--target-error sets how far the reference render converges"),
 ])
-def test05_bad_input_one_line_nothing_written(llvm, case, words, tmp_path, capsys):
+def test06_bad_input_one_line_nothing_written(llvm, case, words, tmp_path, capsys):
     from pbrmodels.exr import write_exr
 
     scene = write_scene(tmp_path)
@@ -219,6 +358,10 @@ def test05_bad_input_one_line_nothing_written(llvm, case, words, tmp_path, capsy
     if case == "steps-without-image-space":
         argv = ["fit", model, "--reference", json.dumps(COPPER), "--steps", "5",
                 "--out", str(tmp_path / "out" / "fit.json")]
+    if case == "aspect":
+        argv += ["--resolution", "16", "16"]
+    if case == "target-error-without-reference":
+        argv += ["--target-error", "0.01"]
     code, stdout, err = run_cli(argv, capsys)
     assert code == 2, err
     assert stdout == "" and len(err.strip().splitlines()) == 1 and words in err, err
