@@ -98,7 +98,7 @@ would be the same algorithm with every gradient copied from Dr.Jit to JAX.
 (its ``width`` and ``height``, literal or ``$name`` defaults), which must
 keep its aspect ratio: H = round(W·h/w) or W = round(H·w/h) for a w×h film
 (a perspective camera's field of view spans one axis, so another shape
-would frame another view). A film in an ``<include>``\ d file or with a
+would frame another view). A film in a file the scene includes, or with a
 crop window is refused with ``resolution``.
 
 Per step the record holds the loss and the ΔE2000 mean and 95th percentile
