@@ -8,14 +8,15 @@ with each loss, every other setting equal). Each (reference, model, loss)
 row is appended to ``--rows`` (JSON lines) as soon as it is done, and a run
 skips the rows already there, so an interrupted run resumes; ``--table``
 writes the tables from the rows so far (``docs/benchmarks/image_losses.md``,
-per loss over the references every loss has finished, and
-``docs/benchmarks/image_losses_rows.md``, per row). The losses ``lab`` and
-``relmse`` run over the whole grid before ``l2`` does, and the references
-are interleaved (materials, distributions and roughnesses alternate), so a
-partial table compares the first two on a spread of the grid.
+per loss over the references every loss given has finished, and
+``docs/benchmarks/image_losses_rows.md``, per row). Every loss but ``l2``
+runs over the whole grid before ``l2`` does, and the references are
+interleaved (materials, distributions and roughnesses alternate), so a
+partial table compares the others on a spread of the grid.
 
     nice python benchmarks/image_losses.py --rows rows.jsonl [--resolution 64 48] [--steps 30]
-        [--eval-spp 512] [--reference-error 0.02] [--losses lab relmse l2] [--shard K N] [--table]
+        [--eval-spp 512] [--reference-error 0.02] [--losses lab lab_linear relmse l2] [--shard K N]
+        [--table]
 
 ``--shard K N`` runs every N-th reference from the K-th (so N
 processes share the grid, each with its own ``--rows`` file); ``--table``
@@ -157,7 +158,7 @@ def main() -> None:
     parser.add_argument("--reference-error", type=float, default=0.02)
     parser.add_argument("--shard", type=int, nargs=2, default=(0, 1), metavar=("K", "N"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--losses", nargs="+", default=["lab", "relmse", "l2"])
+    parser.add_argument("--losses", nargs="+", default=["lab", "lab_linear", "relmse", "l2"])
     parser.add_argument("--table", action="store_true", help="only write the tables from the rows so far")
     args = parser.parse_args()
     command = "python benchmarks/image_losses.py " + " ".join(

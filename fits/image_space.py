@@ -45,21 +45,24 @@ result is the image-space iterate only where its mean ΔE2000 is lower than
 the start's by more than the noise floor's mean; otherwise the result is the
 start, and the record says so (``returned``, ``beats_start``).
 
-**Loss.**  ``lab`` (default): the mean over pixels of the squared CIELAB
-difference, ‖Lab(I) − Lab(R)‖² (the CIE 1976 ΔE*ab²), of both images
-clipped to [0, 1] as the reported ΔE2000 clips them, I the model's render
-and R the target, computed in Dr.Jit so that ``prb`` differentiates it:
-linear sRGB → XYZ → CIELAB under D65 with colour-science's constants
-(:func:`lab_constants`). ``relmse``: the mean over pixels and channels of
-(I − R)² / (R² + ε) in linear RGB, ε = :data:`pbrmodels.compare.RELMSE_EPSILON`
-(Rousselle et al. 2011). ``l2``: the mean of (I − R)², dominated by the
-highlight. Which one tracks the reported ΔE2000 best was measured on a grid
-of references (``benchmarks/image_losses.py``, the table in the guide); the
-default is the winner. ``relmse`` and ``l2`` are unbiased under render
-noise (independent primal and adjoint seeds); ``lab`` is not quite
-(E[Lab(I)] ≠ Lab(E[I])), which the measurement includes. The *reported*
-metric is CIEDE2000 (:func:`pbrmodels.compare.delta_E_2000`) of both images
-clipped to [0, 1], as :mod:`pbrmodels.fits.verify` reports it.
+**Loss.**  ``relmse`` (default): the mean over pixels and channels of
+(I − R)² / (R² + ε) in linear RGB, I the model's render, R the target,
+ε = :data:`pbrmodels.compare.RELMSE_EPSILON` (Rousselle et al. 2011).
+``lab``: the mean over pixels of the squared CIELAB difference
+‖Lab(I) − Lab(R)‖² (the CIE 1976 ΔE*ab²) of both images clipped to [0, 1],
+as the reported ΔE2000 clips them, computed in Dr.Jit so that ``prb``
+differentiates it: linear sRGB → XYZ → CIELAB under D65 with
+colour-science's constants (:func:`lab_constants`). ``lab_linear``: the
+same difference to first order, ‖J(R)·(I − R)‖² with J(R) the derivative
+of CIELAB at the target (:func:`lab_jacobian`): quadratic in I, so that
+its gradient stays unbiased under render noise (E[Lab(I)] ≠ Lab(E[I])
+biases ``lab``'s). ``l2``: the mean of (I − R)², dominated by the
+highlight. Which one gives the lowest ΔE2000 against the converged
+reference was measured on a grid of references
+(``benchmarks/image_losses.py``, the table in the guide); the default is
+the winner. The *reported* metric is CIEDE2000
+(:func:`pbrmodels.compare.delta_E_2000`) of both images clipped to
+[0, 1], as :mod:`pbrmodels.fits.verify` reports it.
 
 **Seeds.**  Each step renders with a primal seed and a different adjoint seed
 (``mi.render(..., seed=, seed_grad=)``): with the same samples in both
@@ -141,7 +144,7 @@ MAX_DEPTH = 3
 #: The id the fitted material has in the preview scene.
 PREVIEW_MATERIAL = "material"
 #: Image losses (module docstring), the default first.
-IMAGE_LOSSES = ("lab", "relmse", "l2")
+IMAGE_LOSSES = ("relmse", "lab", "lab_linear", "l2")
 IMAGE_LOSS = IMAGE_LOSSES[0]
 #: hdrfilm's own size where a file gives none.
 FILM_DEFAULT = {"width": 768, "height": 576}
@@ -616,9 +619,22 @@ def linear_srgb_to_Lab(image):
 
 # ---------------------------------------------------------------- losses and figures
 
+def lab_jacobian(target: np.ndarray) -> np.ndarray:
+    """Per pixel, the 3×3 derivative of CIELAB with respect to linear sRGB
+    at ``target`` (H, W, 3) clipped to [0, 1], as (H, W, 3, 3) [Lab row,
+    RGB column]; a channel at or above 1 gets a zero column (the clipped
+    image does not change there as long as the render stays above 1)."""
+    k = lab_constants()
+    rgb = np.clip(np.asarray(target, np.float64), 0.0, 1.0)
+    t = rgb @ k.M.T
+    slope = np.where(t > k.threshold, np.cbrt(np.maximum(t, k.threshold)) ** -2 / 3.0, k.slope)
+    jacobian = np.einsum("jf,...f,fc->...jc", k.A, slope, k.M)
+    return jacobian * (np.asarray(target)[..., None, :] < 1.0)
+
+
 def image_loss(image, target, loss: str):
     """The loss of ``image`` against ``target`` (Dr.Jit tensors or NumPy
-    arrays, (H, W, 3)): ``lab``, ``relmse`` or ``l2`` (module docstring)."""
+    arrays, (H, W, 3)): ``lab``, ``lab_linear``, ``relmse`` or ``l2`` (module docstring)."""
     import drjit as dr
 
     from pbrmodels.compare import RELMSE_EPSILON
@@ -628,6 +644,14 @@ def image_loss(image, target, loss: str):
         clip = np.clip if numpy else dr.clip
         ours, theirs = linear_srgb_to_Lab(clip(image, 0.0, 1.0)), linear_srgb_to_Lab(clip(target, 0.0, 1.0))
         square = sum((a - b) * (a - b) for a, b in zip(ours, theirs))
+    elif loss == "lab_linear":
+        jacobian = lab_jacobian(target if isinstance(target, np.ndarray) else np.array(target))
+        weight = (lambda w: w) if numpy else (lambda w: type(image)(np.ascontiguousarray(w, np.float32)))
+        difference = [image[..., c] - target[..., c] for c in range(3)]
+        square = 0.0
+        for j in range(3):
+            row = sum(weight(jacobian[..., j, c]) * difference[c] for c in range(3))
+            square = square + row * row
     else:
         square = np.square(image - target) if numpy else dr.square(image - target)
         if loss == "relmse":

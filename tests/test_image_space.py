@@ -154,7 +154,35 @@ class TestParts:
             numeric = (isp.image_loss(up, target, "lab") - isp.image_loss(down, target, "lab")) / (2 * h)
             assert grad[index] == pytest.approx(numeric, rel=2e-3, abs=1e-2), index
 
-    def test08_scale_film_keeps_the_aspect_ratio(self):
+    def test08_lab_linear_is_lab_to_first_order(self, llvm):
+        """lab_linear equals lab for small differences, has a zero column where
+        the target is clipped, and its Dr.Jit gradient matches central differences."""
+        import drjit as dr
+        import mitsuba as mi
+
+        rng = np.random.default_rng(5)
+        target = rng.uniform(0.02, 0.9, (3, 4, 3))
+        target[2, 2, 1] = 1.3
+        near = target + rng.normal(0, 1e-3, target.shape)
+        near[2, 2, 1] = 1.31
+        assert isp.image_loss(near, target, "lab_linear") == pytest.approx(
+            isp.image_loss(near, target, "lab"), rel=0.02)
+        assert np.all(isp.lab_jacobian(target)[2, 2, :, 1] == 0.0)
+        image = target + rng.normal(0, 0.03, target.shape)
+        tensor = mi.TensorXf(image.astype(np.float32))
+        dr.enable_grad(tensor)
+        loss = isp.image_loss(tensor, mi.TensorXf(target.astype(np.float32)), "lab_linear")
+        dr.backward(loss)
+        grad = np.array(dr.grad(tensor))
+        assert float(loss.array[0]) == pytest.approx(isp.image_loss(image, target, "lab_linear"), rel=1e-4)
+        for index in [(0, 0, 1), (2, 3, 2), (1, 2, 0)]:
+            up, down = image.copy(), image.copy()
+            up[index] += 1e-6
+            down[index] -= 1e-6
+            numeric = (isp.image_loss(up, target, "lab_linear") - isp.image_loss(down, target, "lab_linear")) / 2e-6
+            assert grad[index] == pytest.approx(numeric, rel=2e-3, abs=1e-2), index
+
+    def test09_scale_film_keeps_the_aspect_ratio(self):
         import xml.etree.ElementTree as ET
 
         xml = ('<scene><default name="resx" value="960"/><sensor type="perspective"><film type="hdrfilm">'
@@ -175,7 +203,7 @@ class TestParts:
             isp.scale_film(ET.fromstring('<scene><sensor type="perspective"><film type="hdrfilm">'
                                          '<integer name="crop_width" value="10"/></film></sensor></scene>'), (10, 10))
 
-    def test09_converged_reference_and_noise_floor_cached(self, llvm):
+    def test10_converged_reference_and_noise_floor_cached(self, llvm):
         """The converged render reaches its target error once; the second call
         reads the same pixels from the cache; so does the noise floor."""
         setup = isp.reference_setup(COPPER, "preview", isp.PREVIEW_MATERIAL, (16, 12))
