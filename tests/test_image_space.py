@@ -3,7 +3,7 @@ and ``pbrmodels fit --image-space / --reference-image``).
 
 Small images and few steps throughout: self-consistency fits on a 64×48
 preview, fits to references outside the loss benchmark's grid (silver,
-chromium, a rough plastic) judged against their converged renders and the
+copper at α 0.25, a rough plastic) judged against their converged renders and the
 noise floor, CLI runs on a 32×24 scene file (and its film scaled), and bad
 input that must fail before anything renders.
 """
@@ -221,7 +221,7 @@ class TestParts:
 # ---------------------------------------------------------------- the optimisation
 
 #: Small settings of the fits below (converged references at 2 % error keep them cheap).
-SMALL = {"resolution": (64, 48), "eval_spp": 1024, "reference_error": 0.02}
+SMALL = {"resolution": (64, 48), "eval_spp": 2048, "reference_error": 0.02}
 
 
 @pytest.mark.parametrize("model,true,key,factor", [
@@ -242,12 +242,13 @@ def test01_self_consistency(llvm, model, true, key, factor):
 
 
 #: References outside the loss benchmark's grid (Cu, Au, Al × Beckmann, GGX × α 0.1, 0.3, 0.5).
-SILVER = {"type": "roughconductor", "distribution": "ggx", "alpha": 0.25, "material": "Ag"}
-CHROMIUM = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.4, "material": "Cr"}
+SILVER = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.3, "material": "Ag"}
+COPPER_025 = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.25, "material": "Cu"}
+SILVER_GGX = {"type": "roughconductor", "distribution": "ggx", "alpha": 0.25, "material": "Ag"}
 PLASTIC = {"type": "roughplastic", "distribution": "ggx", "alpha": 0.2,
            "diffuse_reflectance": {"type": "rgb", "value": [0.3, 0.15, 0.1]}}
-CASES = {"blinnphong-silver": ("blinnphong", SILVER), "blinnphong-chromium": ("blinnphong", CHROMIUM),
-         "torrance_sparrow-silver": ("torrance_sparrow", SILVER), "blinnphong-plastic": ("blinnphong", PLASTIC)}
+CASES = {"blinnphong-silver": ("blinnphong", SILVER), "blinnphong-copper": ("blinnphong", COPPER_025),
+         "torrance_sparrow-silver": ("torrance_sparrow", SILVER_GGX), "blinnphong-plastic": ("blinnphong", PLASTIC)}
 
 
 @pytest.fixture(scope="module")
@@ -290,7 +291,7 @@ def test02_never_worse_than_the_brdf_space_fit(fits, name):
         assert record["returned"] == "brdf_space" and "the result is the start" in record["verdict"]
 
 
-@pytest.mark.parametrize("name", ["blinnphong-silver", "blinnphong-chromium"])
+@pytest.mark.parametrize("name", ["blinnphong-silver", "blinnphong-copper"])
 def test03_metals_blinnphong_better_beyond_the_noise(fits, name):
     """Blinn-Phong on rough metals (α ≥ 0.2): the image-space fit is the
     result, lower than the BRDF-space fit by more than the noise floor, as
@@ -314,7 +315,7 @@ def test04_record_and_plot(fits, tmp_path):
     assert record["seconds_per_step"] > 0 and record["resolution"] == [64, 48]
     # the converged reference, and the noise floor beside every figure
     assert record["reference"]["target_reached"] and record["reference"]["error"] <= 0.02
-    assert record["noise_floor"]["spp"] == 1024 and record["noise_floor"]["delta_e_mean"] > 0
+    assert record["noise_floor"]["spp"] == SMALL["eval_spp"] and record["noise_floor"]["delta_e_mean"] > 0
     for key in ("brdf_space", "image_space", "returned"):
         assert record["evaluation"][key]["noise_floor_mean"] == record["noise_floor"]["delta_e_mean"]
     assert [v["step"] for v in record["validation"]] == [0] + isp.checkpoints(30)
