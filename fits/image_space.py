@@ -941,7 +941,8 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
             raise UserError(f"image-space {label} must be a positive integer, got {value!r}")
     if not (math.isfinite(learning_rate) and learning_rate > 0):
         raise UserError(f"the learning rate must be positive, got {learning_rate}")
-    limits.target_error(reference_error, "reference_error")
+    if limits.target_error(reference_error, "reference_error") is None:
+        raise UserError("reference_error must be a relative error in (0, 1): the reference is rendered converged")
     if "ad" not in variant.split("_"):
         raise UserError(f"image-space fits need an autodiff variant (*_ad_rgb), got {variant!r}")
     activate(variant)
