@@ -45,22 +45,22 @@ result is the image-space iterate only where its mean ΔE2000 is lower than
 the start's by more than the noise floor's mean; otherwise the result is the
 start, and the record says so (``returned``, ``beats_start``).
 
-**Loss.**  ``relmse`` (default): the mean over pixels and channels of
-(I − R)² / (R² + ε) in linear RGB, I the model's render, R the target,
+**Loss.**  ``lab_linear`` (default): the squared CIELAB difference to
+first order, ‖J(R)·(I − R)‖² per pixel, I the model's render, R the
+target and J(R) the derivative of linear sRGB → CIELAB at the target
+clipped to [0, 1] (:func:`lab_jacobian`; a zero column where the target
+clips). It is quadratic in I, so that its gradient stays unbiased under
+render noise. ``lab``: the exact ‖Lab(I) − Lab(R)‖² (the CIE 1976
+ΔE*ab²) of both images clipped to [0, 1], as the reported ΔE2000 clips
+them, computed in Dr.Jit so that ``prb`` differentiates it; its gradient
+is biased by the noise of a few-spp render (E[Lab(I)] ≠ Lab(E[I])). Both
+use colour-science's constants (:func:`lab_constants`). ``relmse``: the
+mean over pixels and channels of (I − R)² / (R² + ε) in linear RGB,
 ε = :data:`pbrmodels.compare.RELMSE_EPSILON` (Rousselle et al. 2011).
-``lab``: the mean over pixels of the squared CIELAB difference
-‖Lab(I) − Lab(R)‖² (the CIE 1976 ΔE*ab²) of both images clipped to [0, 1],
-as the reported ΔE2000 clips them, computed in Dr.Jit so that ``prb``
-differentiates it: linear sRGB → XYZ → CIELAB under D65 with
-colour-science's constants (:func:`lab_constants`). ``lab_linear``: the
-same difference to first order, ‖J(R)·(I − R)‖² with J(R) the derivative
-of CIELAB at the target (:func:`lab_jacobian`): quadratic in I, so that
-its gradient stays unbiased under render noise (E[Lab(I)] ≠ Lab(E[I])
-biases ``lab``'s). ``l2``: the mean of (I − R)², dominated by the
-highlight. Which one gives the lowest ΔE2000 against the converged
-reference was measured on a grid of references
-(``benchmarks/image_losses.py``, the table in the guide); the default is
-the winner. The *reported* metric is CIEDE2000
+``l2``: the mean of (I − R)², dominated by the highlight. Which one gives
+the lowest ΔE2000 against the converged reference was measured on a grid
+of references (``benchmarks/image_losses.py``, the table in the guide);
+the default is the winner. The *reported* metric is CIEDE2000
 (:func:`pbrmodels.compare.delta_E_2000`) of both images clipped to
 [0, 1], as :mod:`pbrmodels.fits.verify` reports it.
 
@@ -144,7 +144,7 @@ MAX_DEPTH = 3
 #: The id the fitted material has in the preview scene.
 PREVIEW_MATERIAL = "material"
 #: Image losses (module docstring), the default first.
-IMAGE_LOSSES = ("relmse", "lab", "lab_linear", "l2")
+IMAGE_LOSSES = ("lab_linear", "lab", "relmse", "l2")
 IMAGE_LOSS = IMAGE_LOSSES[0]
 #: hdrfilm's own size where a file gives none.
 FILM_DEFAULT = {"width": 768, "height": 576}

@@ -74,9 +74,9 @@ def add_arguments(parser):
     image.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"),
                        help="preview size (256 192); with --scene FILE.xml, scales the file's film to W×H, "
                             "which must keep its aspect ratio (e.g. 240 180 for a 960×720 film)")
-    image.add_argument("--image-loss", choices=("lab", "lab_linear", "relmse", "l2"),
-                       help="squared CIELAB difference (exact, or linearized at the reference), relative MSE "
-                            "or L2 of the linear RGB images (default: relmse)")
+    image.add_argument("--image-loss", choices=("lab_linear", "lab", "relmse", "l2"),
+                       help="squared CIELAB difference linearized at the reference (default) or exact, relative "
+                            "MSE or L2 of the linear RGB images")
     image.add_argument("--target-error", type=float, metavar="E",
                        help="relative error the converged reference is rendered to (0.01; cached)")
     image.add_argument("--eval-spp", type=int, metavar="S",
