@@ -129,7 +129,10 @@ def write_tables(rows: dict, losses, command: str) -> None:
             f"'lowest' counts the pairs where that loss gave the lowest mean; 'beats' the pairs where the fit "
             f"beat the start by more than the noise floor. Settings: preview {settings['resolution'][0]}×"
             f"{settings['resolution'][1]}, {settings['steps']} steps, evaluation at {settings['eval_spp']} spp, "
-            f"seed {settings['seed']}; seconds per image-space fit (references cached) on the shared machine.")
+            f"seed {settings['seed']}, converged references to a relative error of "
+            f"{settings.get('reference_error', 0.01)}. 's per fit': wall seconds of one image-space fit (references "
+            "cached) on the shared 2-core machine, at whatever its load was then (it varied widely while the grid "
+            "ran): not a comparison of the losses' costs, which differ little per step.")
     path = timing.write_table("image_losses", ["", "ΔE2000 mean", "ΔE2000 p95", "lowest mean", "beats start",
                                                "s per fit"], summary, command=command, note=note)
     print(path.read_text())
