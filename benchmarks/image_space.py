@@ -153,10 +153,13 @@ def whole_benchmark(args) -> None:
     for row in rows:
         print("  " + " | ".join(row))
     print(f"default / baseline (medians of {args.repeat}): {ratio:.2f}; {timing.load()}")
+    size, steps = warm["resolution"], warm["steps"]
     path = timing.write_table(
-        "image_space", ["whole image-space fit (Blinn-Phong, rough copper, 256×192, 80 steps)", "seconds (median)",
-                        "× baseline", "mean ΔE2000, BRDF-space → image-space"], rows,
-        command=f"python benchmarks/image_space.py --whole --repeat {args.repeat}",
+        "image_space", [f"whole image-space fit (Blinn-Phong, rough copper, {size[0]}×{size[1]}, {steps} steps)",
+                        "seconds (median)", "× baseline", "mean ΔE2000, BRDF-space → image-space"], rows,
+        command=f"python benchmarks/image_space.py --whole --repeat {args.repeat}"
+                + (f" --whole-resolution {size[0]} {size[1]}" if args.whole_resolution else "")
+                + (f" --whole-steps {steps}" if args.whole_steps else ""),
         note=f"Each fit from the same BRDF-space start; rounds alternate baseline and default. "
              f"Floor: {floor['delta_e_mean']:.3f} / {floor['delta_e_p95']:.2f} (mean / p95) at {floor['spp']} spp.")
     print(path)
