@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+import timing  # before the path is cut below: it lives in this folder
+
 # This file's folder first on sys.path would make `import distributed` import this file, not Dask's package.
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
@@ -76,7 +78,7 @@ def main(argv=None) -> int:
 
     pbrmodels.set_variant("llvm_ad_rgb")
     if args.estimate_only:
-        estimate(0.1, 8.0, preview_report=args.errors_from)
+        estimate(0.1, 8.0, preview_report=args.errors_from, argv=argv)
         return 0
     cores = dr.thread_count()
     scene = DATA_SCENES / "cornell_box.xml"
@@ -125,12 +127,25 @@ def main(argv=None) -> int:
     print(f"cluster start-up: 1 worker {startup[1]:.1f} s, 2 workers {startup[2]:.1f} s (plus each worker's "
           "first pass: scene load and kernel compilation, in the warm-up)")
     print("every distributed image equals the in-process one pixel for pixel")
+    timing.write_table(
+        "distributed", ["", "figure"],
+        [[f"in-process, 1 process × {cores} Dr.Jit threads, per pass", f"{per_pass * 1e3:.0f} ms"],
+         ["1 local worker / in-process (target ≤ 1.15)", f"{t_one / t_here:.3f}"],
+         [f"2 workers × 1 thread / 1 process × {cores} threads", f"{t_two / t_here:.3f}"],
+         ["per-task overhead: no-op task", f"{noop * 1e3:.1f} ms"],
+         ["per-task overhead: pass on 1 worker − in-process", f"{overhead * 1e3:+.1f} ms"],
+         ["cluster start-up, 1 worker / 2 workers", f"{startup[1]:.1f} s / {startup[2]:.1f} s"]],
+        command=" ".join(["python", "benchmarks/distributed.py", *(argv if argv is not None else sys.argv[1:])]),
+        note=f"Cornell box, path tracing, {args.passes} passes × {args.pass_spp} spp at "
+             f"{args.resolution[0]}×{args.resolution[1]}, medians of {args.repeat} alternating rounds; every "
+             "distributed image equal to the in-process one pixel for pixel.")
     if args.estimate:
-        estimate(max(noop, overhead, 0.0), startup[1], preview_report=args.errors_from)
+        estimate(max(noop, overhead, 0.0), startup[1], preview_report=args.errors_from, argv=argv)
     return 0
 
 
-def estimate(overhead: float, startup: float, probe: int = 8, preview_report: str | None = None) -> None:
+def estimate(overhead: float, startup: float, probe: int = 8, preview_report: str | None = None,
+             argv=None) -> None:
     """Probe every final-quality render here with ``probe`` passes of 1 spp: the time per spp and
     the error E after ``probe`` spp give the spp that reaches the render's target (E ∝ 1/√spp),
     at most its cap; the report's time on M machines follows from its passes and their times.
@@ -187,12 +202,21 @@ def estimate(overhead: float, startup: float, probe: int = 8, preview_report: st
         print(f"  {name:38s} {spp:5d} of {cap:5d} spp: {passes:4d} passes × {t_pass:7.2f} s"
               + (f"  target {target:g}" if target else ""))
     print("  (default fits not included)")
+    totals = []
     for machines in (1, 8, 64):
         # One render after another; each render's passes spread over the machines' workers.
         total = sum(math.ceil(passes / machines) * (t_pass + (overhead if machines > 1 else 0.0))
                     for _, passes, t_pass, *_ in rows)
         total += startup if machines > 1 else 0.0
         print(f"  on {machines:2d} machine{'s' if machines > 1 else ' '} like this one: ~{total / 60:6.1f} min")
+        totals.append([str(machines), f"{total / 60:.1f} min"])
+    timing.write_table(
+        "distributed_estimate", ["machines like this one", "estimated final-quality report"], totals,
+        command=" ".join(["python", "benchmarks/distributed.py", *(argv if argv is not None else sys.argv[1:])]),
+        note=f"Every render of the final-quality report probed with {probe} passes of 1 spp on this machine; the spp "
+             "that reaches each target from E ∝ 1/√spp (or from the errors of `--errors-from`, where larger), at most "
+             f"its cap; one render after another, each render's passes spread over the machines; {overhead:.3f} s "
+             f"overhead per task and {startup:.1f} s start-up; the default fits left out.")
 
 
 if __name__ == "__main__":

@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 
 import numpy as np
 from PIL import Image
 
+import timing
 from pbrmodels.halftone import error_diffusion
 
 
@@ -68,6 +70,14 @@ def main() -> None:
           f" pixels that differ: {np.mean(ours != theirs):.1%}")
     print(f"ratio pbrmodels / Pillow: {ours_med / pillow_med:.2f} (medians), {min(ours_s) / min(pillow_s):.2f}"
           f" (minimums; the least disturbed runs on a busy machine)  (target <= 1.5)")
+    timing.write_table(
+        "halftone", ["", "median", "minimum"],
+        [["pbrmodels `floyd-steinberg`", f"{ours_med * 1e3:.1f} ms", f"{min(ours_s) * 1e3:.1f} ms"],
+         ["Pillow `convert(\"1\")`", f"{pillow_med * 1e3:.1f} ms", f"{min(pillow_s) * 1e3:.1f} ms"],
+         ["ratio pbrmodels / Pillow (target ≤ 1.5)", f"{ours_med / pillow_med:.2f}", f"{min(ours_s) / min(pillow_s):.2f}"]],
+        command=" ".join(["python", "benchmarks/halftone.py", *sys.argv[1:]]),
+        note=f"Floyd–Steinberg on a {args.size}×{args.size} grey image, {args.repeat} alternating runs; "
+             f"the first pbrmodels call (Numba compile or cache load, {first * 1e3:.0f} ms) excluded.")
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ About 1–2 minutes on 2 cores at load 9–13.
 from __future__ import annotations
 
 import argparse
+import sys
 
 import timing
 
@@ -88,6 +89,8 @@ def row(label, times, a="ours", b="mitsuba", extra=""):
     ta, tb = times[a], times[b]
     print(f"{label:<28} {timing.best(ta):7.3f} {timing.best(tb):7.3f} {timing.best(ta) / timing.best(tb):7.2f}"
           f" {timing.median(ta):7.3f} {timing.median(tb):7.3f} {timing.median(ta) / timing.median(tb):7.2f}  {extra}")
+    return [label, f"{timing.best(ta):.3f} s", f"{timing.best(tb):.3f} s", f"{timing.best(ta) / timing.best(tb):.2f}",
+            f"{timing.median(ta):.3f} s", f"{timing.median(tb):.3f} s", f"{timing.median(ta) / timing.median(tb):.2f}"]
 
 
 def main() -> None:
@@ -108,12 +111,14 @@ def main() -> None:
           f"{timing.load()}")
     head = "best: A  B  A/B   median: A  B  A/B"
     print(f"\n1. one light on the terrain, direct integrator (A ours, B Mitsuba's C++)\n{'':<28} {head}")
+    rows = []
     for label, ours, theirs in lights():
         scenes = {"ours": mi.load_dict(terrain_scene(ours, args.size)),
                   "mitsuba": mi.load_dict(terrain_scene(theirs, args.size))}
         times = timing.alternate({k: render(s, args.spp) for k, s in scenes.items()}, args.repeat)
         images = timing.alternate.results
-        row(label, times, extra=f"image difference {relative_difference(images['ours'], images['mitsuba']):.1e}")
+        difference = relative_difference(images['ours'], images['mitsuba'])
+        rows.append(row(label, times, extra=f"image difference {difference:.1e}") + [f"{difference:.1e}"])
 
     print(f"\n2. multiple_lights.xml at equal spp (A direct, B local)\n{'':<28} {head}")
     scene = load_scene(DATA_SCENES / "multiple_lights.xml", {"resx": args.size[0], "resy": args.size[1]})
@@ -123,8 +128,15 @@ def main() -> None:
         "local_shadows": mi.load_dict({"type": "local", "shading": "phong", "specular": "phong", "shadows": True}),
     }
     times = timing.alternate({k: render(scene, args.spp, i) for k, i in integrators.items()}, args.repeat)
-    row("direct / local", times, "direct", "local")
-    row("direct / local (shadows)", times, "direct", "local_shadows")
+    rows.append(row("direct / local", times, "direct", "local") + [""])
+    rows.append(row("direct / local (shadows)", times, "direct", "local_shadows") + [""])
+    timing.write_table(
+        "lights", ["A / B", "best A", "best B", "best A/B", "median A", "median B", "median A/B", "image difference"],
+        rows, command=" ".join(["python", "benchmarks/lights.py", *sys.argv[1:]]),
+        note=f"llvm_ad_rgb, {args.size[0]}×{args.size[1]}, {args.spp} spp, {args.repeat} alternating rounds. "
+             "The first two rows: one light on the terrain with `direct`, ours (A) against Mitsuba's C++ light (B), "
+             "and the relative difference of the two images. The last two: `multiple_lights.xml` rendered by "
+             "`direct` (A) and by `local` (B, OpenGL lighting, without and with shadow rays) at equal spp.")
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -36,6 +37,7 @@ import mitsuba as mi
 import numpy as np
 
 import pbrmodels
+import timing
 from pbrmodels import compare, measured
 from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
 
@@ -118,17 +120,19 @@ def main():
         files["file"] = args.file
 
     print("\nload")
+    loads, quant, renders = {}, {}, {}
     for name, path in files.items():
         t_read, _ = best_of(lambda: measured.read_merl(path))
         t_load, bsdf = best_of(lambda: mi.load_dict({"type": "merl", "filename": path}))
         tensor = bsdf.m_table.tensor()  # the plugin's Dr.Jit texture
         nbytes = dr.width(tensor.array) * 4
+        loads[name] = (t_read, t_load)
         print(f"  {name:>15}: read_merl {t_read:.3f} s, load_dict {t_load:.3f} s, "
               f"table {nbytes / 2**20:.1f} MiB float32 ({nbytes // 4:,} values), file {Path(path).stat().st_size / 2**20:.1f} MiB")
 
     print("\nquantization error Σ|Δf| cos cos / Σ f cos cos (θi, θo < 80°; whole hemisphere)")
     for name, analytic in ANALYTIC.items():
-        q = quantization(files[name], analytic)
+        q = quant[name] = quantization(files[name], analytic)
         print(f"  {name:>15}: nearest {q['nearest', '80']:.4f} ({q['nearest', '90']:.4f}), "
               f"linear {q['linear', '80']:.4f} ({q['linear', '90']:.4f})")
 
@@ -150,8 +154,23 @@ def main():
             for key in scenes:
                 reference = render(scenes[key], args.ref_spp, seed=1000)
                 rmse[key] = float(np.sqrt(np.mean((row[key][1] - reference)[sphere] ** 2)))
+            renders[name, interpolation] = (row['merl'][0] / row['analytic'][0], delta_e, rmse['merl'] / rmse['analytic'])
             print(f"  {name:>15} {interpolation:>8} {row['merl'][0]:7.2f} {row['analytic'][0]:10.2f} "
                   f"{row['merl'][0] / row['analytic'][0]:6.2f} {delta_e:7.3f} {rmse['merl'] / rmse['analytic']:10.2f}")
+    rows = [[f"`{name}` ({'α 0.2, Cu' if name == 'roughconductor' else 'α 0.1'})", f"{loads[name][1]:.2f} s",
+             f"{quant[name]['nearest', '80']:.4f} ({quant[name]['nearest', '90']:.4f})",
+             f"{quant[name]['linear', '80']:.4f} ({quant[name]['linear', '90']:.4f})",
+             f"{renders[name, 'nearest'][0]:.2f}", f"{renders[name, 'linear'][0]:.2f}",
+             f"{renders[name, 'nearest'][2]:.2f} / {renders[name, 'linear'][2]:.2f}"] for name in ANALYTIC]
+    timing.write_table(
+        "merl", ["MERL table of", "load_dict", "quantization, nearest", "linear", "time merl / analytic, nearest",
+                 "linear", "RMSE ratio nearest / linear"], rows,
+        command=" ".join(["python", "benchmarks/merl.py", *sys.argv[1:]]),
+        note=f"Tables built with `tabulate_bsdf`. Quantization: Σ|f_merl − f| cos θi cos θo / Σ f cos θi cos θo at "
+             f"200 000 uniform pairs with θi, θo < 80° (whole hemisphere in brackets). Render: material preview, "
+             f"llvm_ad_rgb, {res[0]}×{res[1]}, {args.spp} spp, best of {args.repeat} alternating renders; RMSE over "
+             f"the sphere against each one's own {args.ref_spp}-spp render. `read_merl` of a table: "
+             + ", ".join(f"{loads[n][0]:.2f} s" for n in ANALYTIC) + ".")
     if args.file:
         scenes = {"merl": mi.load_dict(material_preview({"type": "merl", "filename": args.file}, res)),
                   "roughconductor": mi.load_dict(material_preview(ANALYTIC["roughconductor"], res))}

@@ -19,12 +19,14 @@ Targets (issue 2): time ratio ≤ 1.2, RMSE ratio ≤ 1.5.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import mitsuba as mi
 import numpy as np
 
 import pbrmodels
+import timing
 from pbrmodels.scenes import material_preview
 
 PAIRS = [
@@ -70,6 +72,7 @@ def main():
     print(f"llvm_ad_rgb, {res[0]}x{res[1]}, {args.spp} spp, reference {args.ref_spp} spp")
     print(f"{'ours':>18} {'mitsuba':>16} {'t ours':>8} {'t mitsuba':>10} {'time ratio':>10}"
           f" {'rmse ours':>10} {'rmse mi':>9} {'rmse ratio':>10}")
+    rows = []
     for ours, theirs in PAIRS:
         scenes = {k: mi.load_dict(material_preview(b, res)) for k, b in (("ours", ours), ("theirs", theirs))}
         row = timed_pair(scenes, args.spp, args.repeat)
@@ -80,6 +83,15 @@ def main():
         e_ratio = row["ours_rmse"] / row["theirs_rmse"]
         print(f"{ours['type']:>18} {theirs['type']:>16} {row['ours'][0]:8.2f} {row['theirs'][0]:10.2f}"
               f" {t_ratio:10.2f} {row['ours_rmse']:10.4f} {row['theirs_rmse']:9.4f} {e_ratio:10.2f}")
+        rows.append([f"`{ours['type']}` vs `{theirs['type']}`", f"{row['ours'][0]:.2f} s", f"{row['theirs'][0]:.2f} s",
+                     f"{t_ratio:.2f}", f"{e_ratio:.2f}"])
+    timing.write_table(
+        "plugins", ["ours vs Mitsuba", "time, ours", "time, Mitsuba", "time ratio", "RMSE ratio"], rows,
+        command=" ".join(["python", "benchmarks/plugins.py", *sys.argv[1:]]),
+        note=f"Material preview, llvm_ad_rgb, {res[0]}×{res[1]}, {args.spp} spp, best of {args.repeat} alternating "
+             f"renders; RMSE against each BSDF's own {args.ref_spp}-spp render. `torrance_sparrow` m 0.2 on Cu against "
+             "`roughconductor` Beckmann α 0.2 Cu; `blinnphong` n 198 against `roughplastic` Beckmann α 0.1. "
+             "Targets: time ratio ≤ 1.2, RMSE ratio ≤ 1.5.")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
+
+import timing
 
 INTEGRATORS = {
     "direct": {"type": "direct", "emitter_samples": 1, "bsdf_samples": 1},
@@ -70,6 +73,15 @@ def main() -> None:
           f"min {low['direct'] / low['ao']:.2f} (target ≥ 0.8)")
     print(f"path / direct time at equal spp: median {med['path'] / med['direct']:.2f}, "
           f"min {low['path'] / low['direct']:.2f}")
+    timing.write_table(
+        "render", ["", "median", "minimum"],
+        [*([f"`{n}` seconds", f"{med[n]:.3f} s", f"{low[n]:.3f} s"] for n in times),
+         ["`ao` / `direct` samples per second (target ≥ 0.8)", f"{med['direct'] / med['ao']:.2f}",
+          f"{low['direct'] / low['ao']:.2f}"],
+         ["`path` / `direct` time at equal spp", f"{med['path'] / med['direct']:.2f}", f"{low['path'] / low['direct']:.2f}"]],
+        command=" ".join(["python", "benchmarks/render.py", *sys.argv[1:]]),
+        note=f"Cornell box {args.size}×{args.size}, {args.spp} spp, llvm_ad_rgb, {args.repeat} alternating renders each; "
+             "`direct` (one emitter and one BSDF sample) and `ao` (2 shading samples) trace 3 rays per sample.")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ alternate the four renders (switching variants between them). Printed:
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import timing
@@ -83,6 +84,16 @@ def main() -> None:
     print(f"ours / Mitsuba's in scalar_rgb: {us[('ours', 'scalar_rgb')] / us[('mitsuba', 'scalar_rgb')]:.0f}x; "
           f"in llvm_ad_rgb: {us[('ours', 'llvm_ad_rgb')] / us[('mitsuba', 'llvm_ad_rgb')]:.2f}x "
           f"({time.perf_counter() - start:.0f} s)")
+    rows = [[f"`{BSDFS[who]['type']}` ({who})", f"{us[(who, 'scalar_rgb')]:.2f}", f"{us[(who, 'llvm_ad_rgb')]:.4f}",
+             f"{us[(who, 'scalar_rgb')] / us[(who, 'llvm_ad_rgb')]:.0f}"] for who in BSDFS]
+    rows.append(["ours / Mitsuba's", f"{us[('ours', 'scalar_rgb')] / us[('mitsuba', 'scalar_rgb')]:.0f}",
+                 f"{us[('ours', 'llvm_ad_rgb')] / us[('mitsuba', 'llvm_ad_rgb')]:.2f}", ""])
+    timing.write_table(
+        "scalar", ["", "scalar_rgb µs/sample", "llvm_ad_rgb µs/sample", "scalar / llvm"], rows,
+        command=" ".join(["python", "benchmarks/scalar.py", *sys.argv[1:]]),
+        note=f"Material preview, `path` max_depth 3; scalar {args.scalar_size[0]}×{args.scalar_size[1]} at "
+             f"{args.scalar_spp} spp, llvm {args.size[0]}×{args.size[1]} at {args.spp} spp; best of {args.repeat} "
+             "alternating rounds.")
 
 
 if __name__ == "__main__":

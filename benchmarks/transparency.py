@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 import timing
 
@@ -73,7 +74,7 @@ def main() -> None:
     size = {"resx": args.size[0], "resy": args.size[1]}
     integrator = mi.load_dict(VOLPATH_GLASS)
     scenes = {name: load_scene(DATA_SCENES / f"glass_{name}.xml", size) for name in ("kt", "thin")}
-    t = timing.alternate({k: render(s, args.spp, integrator) for k, s in scenes.items()}, args.repeat)
+    t = glass = timing.alternate({k: render(s, args.spp, integrator) for k, s in scenes.items()}, args.repeat)
     print(f"{'kt_transparent / thin':<26} {timing.best(t['kt']):8.3f} {timing.best(t['thin']):6.3f}"
           f" {timing.best(t['kt']) / timing.best(t['thin']):7.2f} {timing.median(t['kt']):11.3f}"
           f" {timing.median(t['thin']):6.3f} {timing.median(t['kt']) / timing.median(t['thin']):7.2f}")
@@ -94,6 +95,19 @@ def main() -> None:
     print(f"relative RMSE volpathmis / volpath {error['volpathmis'] / error['volpath']:.2f}; "
           f"time ratio {timing.median(t['volpathmis']) / timing.median(t['volpath']):.2f}; "
           f"efficiency volpathmis / volpath {efficiency:.1f}x")
+    kt_best, kt_median = timing.best(glass['kt']) / timing.best(glass['thin']), timing.median(glass['kt']) / timing.median(glass['thin'])
+    timing.write_table(
+        "transparency", ["", "figure"],
+        [["`kt_transparent` / `thindielectric` time, best", f"{kt_best:.2f}"],
+         ["`kt_transparent` / `thindielectric` time, median", f"{kt_median:.2f}"],
+         ["marble, relative RMSE of volpathmis (no roulette)", f"{error['volpathmis']:.3f}"],
+         ["marble, relative RMSE of volpath (default roulette)", f"{error['volpath']:.3f}"],
+         ["marble, time volpathmis / volpath", f"{timing.median(t['volpathmis']) / timing.median(t['volpath']):.2f}"],
+         ["marble, efficiency volpathmis / volpath", f"{efficiency:.1f}"]],
+        command=" ".join(["python", "benchmarks/transparency.py", *sys.argv[1:]]),
+        note=f"llvm_ad_rgb, {args.repeat} alternating rounds. Glass scene with `volpath` at {args.size[0]}×{args.size[1]}, "
+             f"{args.spp} spp; marble at {m[0]}×{m[1]}, {args.marble_spp} spp, against volpathmis at {args.ref_spp} spp; "
+             "efficiency is 1 / (error² × time), medians.")
 
 
 if __name__ == "__main__":

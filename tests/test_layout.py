@@ -1,0 +1,167 @@
+"""The package's rooms and the direction of their doors: dependencies point down.
+
+``pbrmodels/`` groups its modules by concept (docs/topics/architecture.md):
+``base`` (the failure handling every command rests on), ``scenes``,
+``rendering``, ``images`` and, at the top, ``shell`` (the command line). A
+module may import its own room and the rooms below it, never one above;
+nothing outside the shell imports the shell; and no two modules import each
+other at import time, directly or round a loop. Imports inside functions
+count for the direction (a lazy import is still a dependency) but not for
+cycles (deferring an import is how a module breaks one at import time).
+
+The rooms are listed by module, so that the test holds before and after the
+modules move into their packages: a module inside ``pbrmodels/<room>/`` is
+in that room whatever its name.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+#: source folder → import name (pyproject's package-dir)
+SOURCES = {"pbrmodels": "pbrmodels", "plugins": "pbrmodels.plugins", "fits": "pbrmodels.fits"}
+#: the rooms, lowest first, and the modules in each
+ROOMS = [
+    ("base", ["pbrmodels.errors", "pbrmodels.atomic", "pbrmodels.limits", "pbrmodels.jsonarg", "pbrmodels.progress"]),
+    ("scenes", ["pbrmodels.scenes", "pbrmodels.scene_library", "pbrmodels.scene_files", "pbrmodels.media",
+                "pbrmodels.lowpoly", "pbrmodels.normals"]),
+    ("rendering", ["pbrmodels.render", "pbrmodels.convergence", "pbrmodels.distributed"]),
+    ("images", ["pbrmodels.exr", "pbrmodels.imaging", "pbrmodels.compare"]),
+    ("shell", ["pbrmodels.cli", "pbrmodels.commands"]),
+]
+RANK = {room: rank for rank, (room, _) in enumerate(ROOMS)}
+
+
+def modules() -> dict[str, Path]:
+    found = {}
+    for folder, prefix in SOURCES.items():
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            if "__pycache__" in path.parts:
+                continue
+            parts = path.relative_to(ROOT / folder).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            found[".".join((prefix, *parts))] = path
+    return found
+
+
+MODULES = modules()
+
+
+def room(module: str) -> str | None:
+    """The room of a module: its package folder under pbrmodels/, else the list above."""
+    for name, members in ROOMS:
+        if module == f"pbrmodels.{name}" and (ROOT / "pbrmodels" / name).is_dir() or \
+                module.startswith(f"pbrmodels.{name}.") and (ROOT / "pbrmodels" / name).is_dir():
+            return name
+        if any(module == m or module.startswith(m + ".") for m in members):
+            return name
+    return None
+
+
+def imports(module: str) -> list[tuple[str, bool, int]]:
+    """(imported pbrmodels module, whether at import time, line) for every import in ``module``."""
+    path = MODULES[module]
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    top = {id(node) for node in tree.body}
+    for node in tree.body:  # `if TYPE_CHECKING:` and `try:` blocks at module level run at import time too
+        if isinstance(node, (ast.If, ast.Try)):
+            top |= {id(n) for n in ast.walk(node)}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([node.module] if node.module else []))
+            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in MODULES else base for a in node.names]
+        else:
+            continue
+        for target in targets:
+            while target not in MODULES and "." in target:
+                target = target.rpartition(".")[0]  # `import pbrmodels.x.y` of an attribute: its module
+            if target in MODULES and target != module:
+                found.append((target, id(node) in top, node.lineno))
+    return found
+
+
+def test01_every_room_exists():
+    for name, members in ROOMS:
+        assert any(room(m) == name for m in MODULES), name
+    # and the modules listed are real (a stale list would check nothing)
+    for name, members in ROOMS:
+        if not (ROOT / "pbrmodels" / name).is_dir():
+            assert all(m in MODULES for m in members), [m for m in members if m not in MODULES]
+
+
+def upward_imports() -> list[str]:
+    wrong = []
+    for module in MODULES:
+        mine = room(module)
+        for target, _, line in imports(module):
+            theirs = room(target)
+            if theirs is None or theirs == mine:
+                continue
+            if mine is None:
+                if theirs == "shell":  # nothing below the shell imports it
+                    wrong.append(f"{module}:{line} imports the shell's {target}")
+            elif RANK[theirs] > RANK[mine]:
+                wrong.append(f"{module}:{line} ({mine}) imports {target} ({theirs}), a room above it")
+    return wrong
+
+
+def test02_rooms_import_only_downward():
+    wrong = upward_imports()
+    assert not wrong, "\n".join(wrong)
+
+
+def test03_no_import_cycle():
+    graph = {m: sorted({t for t, at_import, _ in imports(m) if at_import}) for m in MODULES}
+    # importing pbrmodels.a.b imports its packages first: they are edges too
+    for module in MODULES:
+        parent = module.rpartition(".")[0]
+        if parent in MODULES and parent != module:
+            graph[module].append(parent)
+    state, stack, cycles = {}, [], []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in graph[node]:
+            if state.get(nxt) == "open":
+                cycle = stack[stack.index(nxt):] + [nxt]
+                # a package importing its own submodule, which imports the package back, is Python's
+                # normal way of filling a package's namespace: not a cycle between rooms
+                if not all(c.startswith(cycle[0] + ".") or cycle[0].startswith(c + ".") or c == cycle[0]
+                           for c in cycle):
+                    cycles.append(" -> ".join(cycle))
+            elif nxt not in state:
+                visit(nxt)
+        stack.pop()
+        state[node] = "done"
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module)
+    assert not cycles, "\n".join(cycles)
+
+
+def test04_the_check_can_fail(tmp_path, monkeypatch):
+    """An upward import (a scene module importing the renderer, even lazily) and an import of the
+    shell from below are both reported."""
+    render = next(m for m in sorted(MODULES) if room(m) == "rendering" and m.endswith("render"))
+    cli = next(m for m in sorted(MODULES) if room(m) == "shell" and m.endswith("cli"))
+    fake = tmp_path / "fake.py"
+    fake.write_text(f"def f():\n    import {render}\n", encoding="utf-8")
+    below = tmp_path / "below.py"
+    below.write_text(f"from {cli} import main\n", encoding="utf-8")
+    monkeypatch.setitem(MODULES, "pbrmodels.scenes.fake_room_test", fake)
+    monkeypatch.setitem(MODULES, "pbrmodels.fake_below_test", below)
+    wrong = upward_imports()
+    assert any(w.startswith("pbrmodels.scenes.fake_room_test:2 (scenes)") for w in wrong), wrong
+    assert any(w.startswith("pbrmodels.fake_below_test:1 imports the shell") for w in wrong), wrong
