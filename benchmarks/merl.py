@@ -161,15 +161,17 @@ def main():
              f"{quant[name]['nearest', '80']:.4f} ({quant[name]['nearest', '90']:.4f})",
              f"{quant[name]['linear', '80']:.4f} ({quant[name]['linear', '90']:.4f})",
              f"{renders[name, 'nearest'][0]:.2f}", f"{renders[name, 'linear'][0]:.2f}",
-             f"{renders[name, 'nearest'][2]:.2f} / {renders[name, 'linear'][2]:.2f}"] for name in ANALYTIC]
+             f"{renders[name, 'nearest'][2]:.2f} / {renders[name, 'linear'][2]:.2f}",
+             f"{renders[name, 'nearest'][1]:.2f} / {renders[name, 'linear'][1]:.2f}"] for name in ANALYTIC]
     timing.write_table(
         "merl", ["MERL table of", "load_dict", "quantization, nearest", "linear", "time merl / analytic, nearest",
-                 "linear", "RMSE ratio nearest / linear"], rows,
+                 "linear", "RMSE ratio nearest / linear", "mean ΔE2000 nearest / linear"], rows,
         command=" ".join(["python", "benchmarks/merl.py", *sys.argv[1:]]),
         note=f"Tables built with `tabulate_bsdf`. Quantization: Σ|f_merl − f| cos θi cos θo / Σ f cos θi cos θo at "
              f"200 000 uniform pairs with θi, θo < 80° (whole hemisphere in brackets). Render: material preview, "
              f"llvm_ad_rgb, {res[0]}×{res[1]}, {args.spp} spp, best of {args.repeat} alternating renders; RMSE over "
-             f"the sphere against each one's own {args.ref_spp}-spp render. `read_merl` of a table: "
+             f"the sphere against each one's own {args.ref_spp}-spp render; ΔE2000 between the merl and the analytic image "
+             f"(same seed). `read_merl` of a table: "
              + ", ".join(f"{loads[n][0]:.2f} s" for n in ANALYTIC) + ".")
     if args.file:
         scenes = {"merl": mi.load_dict(material_preview({"type": "merl", "filename": args.file}, res)),
