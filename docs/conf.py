@@ -1,5 +1,6 @@
 """Sphinx configuration: the API reference from the numpydoc docstrings,
-and the README's sections as the user guide (``readme_pages``).
+and the guide's Markdown pages (``docs/topics/*.md``, the README and the
+benchmark tables of ``docs/benchmarks/``) as the user guide (``readme_pages``).
 
 Build with ``./dev docs`` (into ``docs/_build``); the test suite builds it
 with warnings as errors (``tests/test_docs.py``).
@@ -22,7 +23,7 @@ copyright = "the pbrmodels authors"  # noqa: A001
 release = version = pbrmodels.__version__
 
 extensions = ["sphinx.ext.autodoc", "numpydoc", "readme_pages", "docstring_bars"]
-exclude_patterns = ["_build", "gallery", "make_gallery.py", "**/.*"]
+exclude_patterns = ["_build", "gallery", "make_gallery.py", "topics", "benchmarks", "**/.*"]
 root_doc = "index"
 html_theme = "alabaster"
 html_title = f"pbrmodels {release}"
@@ -43,7 +44,7 @@ if mi.variant() is None:
     mi.set_variant("scalar_rgb")
 
 # -- pages from Markdown files (docs/readme_pages.py) ---------------------------
-# The README's sections become guide/*.rst; these files become whole pages.
+# docs/topics/*.md become guide/*.rst and the README guide/overview.rst; these files become whole pages.
 markdown_pages = {"examples": "examples/README.md"}
 
 

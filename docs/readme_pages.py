@@ -1,15 +1,25 @@
-"""The README's sections as pages of the Sphinx site (a local extension).
+"""The guide's Markdown pages as pages of the Sphinx site (a local extension).
 
-The README is the one user guide; this extension turns each of its ``##``
-sections into a page ``guide/<slug>.rst`` (written into the source folder
-when the build starts, like ``autosummary`` does, and git-ignored), so the
-site never drifts from the README. It converts the Markdown the README
-uses: headings, paragraphs, ``-`` and numbered lists, fenced and indented
-code blocks, pipe tables, images, links, ``code`` and **bold**. Everything
-else is escaped as plain text, so a README edit cannot break the build.
+The guide is written in Markdown, one page per topic, in ``docs/topics/``
+(readable on GitHub as they are). When the build starts this extension
+writes each as ``guide/<topic>.rst`` (into the source folder, like
+``autosummary`` does, and git-ignored), the guide's index with a toctree of
+every topic (so a new ``docs/topics/*.md`` is in the navigation without an
+edit), and the README as ``guide/overview.rst``. It converts the Markdown
+the pages use: headings, paragraphs, ``-`` and numbered lists, fenced and
+indented code blocks, pipe tables, images, links, ``code`` and **bold**.
+Everything else is escaped as plain text, so a page edit cannot break the
+build.
 
-Image paths are README-relative (``docs/gallery/x.png``,
-``data/fits/y.png``) and are rewritten relative to the generated page.
+- Image paths are relative to the Markdown file (``docs/gallery/x.png`` in
+  the README, ``../../data/fits/y.png`` in a topic) and are rewritten
+  relative to the generated page.
+- A link to a topic (``[fitting](fitting.md)``,
+  ``[fitting](docs/topics/fitting.md)``) becomes a link to its page.
+- HTML comments are dropped: ``<!--figure:NAME-->`` after a figure names the
+  benchmark table it comes from (``tests/test_figures.py`` checks it), and a
+  line ``<!-- benchmark-tables -->`` is replaced by every table of
+  ``docs/benchmarks/*.md``, each under its name.
 """
 
 from __future__ import annotations
@@ -19,6 +29,13 @@ import re
 from pathlib import Path
 
 GUIDE = "guide"
+#: The topics first in the guide's table of contents, in this order; every other
+#: ``docs/topics/*.md`` follows in alphabetical order.
+ORDER = ["plugins", "rendering", "distributed", "fitting", "validate", "lights", "transparency",
+         "halftoning", "bad-input", "benchmarks", "architecture"]
+BENCHMARK_TABLES = "<!-- benchmark-tables -->"
+#: Topic page names, set by :func:`write_guide`: links to ``NAME.md`` become links to their page.
+TOPICS: set[str] = set()
 
 _INLINE = re.compile(r"(?P<code>`[^`]+`)|(?P<link>!?\[(?P<text>[^\]]+)\]\((?P<url>[^)\s]+)\))"
                      r"|(?P<bold>\*\*(?P<strong>.+?)\*\*)", re.DOTALL)
@@ -27,6 +44,8 @@ _IMAGE = re.compile(r"^!\[(?P<alt>[^\]]*)\]\((?P<path>[^)\s]+)\)\s*$")
 _ITEM = re.compile(r"^(?P<indent> *)(?P<marker>[-*+]|\d+[.)]) (?P<text>.*)$")
 _FENCE = re.compile(r"^\s*```\s*(?P<lang>[\w+-]*)\s*$")
 _HEADING = re.compile(r"^(?P<level>#{1,6})\s+(?P<title>.*?)\s*#*\s*$")
+_COMMENT = re.compile(r"<!--.*?-->", re.DOTALL)
+_TOPIC_LINK = re.compile(r"^(?:\./)?(?:docs/topics/)?(?P<name>[\w-]+)\.md$")
 
 
 # ---------------------------------------------------------------- inline markup
@@ -52,7 +71,13 @@ def inline(text: str) -> str:
                 out.append(label)
                 pos = match.end()
                 continue
-            out.append(rf"\ `{label} <{url}>`__\ " if re.match(r"[a-z]+://", url) else f"{label} ({escape(url)})")
+            topic = _TOPIC_LINK.match(url)
+            if topic and topic["name"] in TOPICS:
+                out.append(rf"\ :doc:`{label.replace(chr(92), '')} </{GUIDE}/{topic['name']}>`\ ")
+            elif re.match(r"[a-z]+://", url):
+                out.append(rf"\ `{label} <{url}>`__\ ")
+            else:
+                out.append(f"{label} ({escape(url)})")
         else:
             strong = escape(match["strong"].replace("`", "")).strip()
             out.append(rf"\ **{strong}**\ " if strong else "")
@@ -99,8 +124,8 @@ def _image(alt: str, path: str, page_dir: Path, root: Path) -> list[str]:
 
 
 def convert(markdown: str, page_dir: Path, root: Path) -> str:
-    """One README section (Markdown, first line its heading) as reStructuredText."""
-    lines = markdown.splitlines()
+    """Markdown (image paths relative to ``root``) as reStructuredText for a page in ``page_dir``."""
+    lines = _COMMENT.sub("", markdown).splitlines()
     out: list[str] = []
     i = 0
     paragraph: list[str] = []
@@ -216,6 +241,41 @@ def sections(readme: str) -> tuple[str, list[tuple[str, str]]]:
     return "\n".join(intro), [(title, "\n".join(body)) for title, body in found]
 
 
+def demote(markdown: str) -> str:
+    """Every heading one level down, outside fenced code (``#`` → ``##``): the page title is
+    then the only ``##`` heading, which :func:`convert` over- and underlines, and the
+    sections are ``###``, underlined only."""
+    out, fenced = [], False
+    for line in markdown.splitlines():
+        if _FENCE.match(line):
+            fenced = not fenced
+        out.append("#" + line if not fenced and _HEADING.match(line) else line)
+    return "\n".join(out) + "\n"
+
+
+def title(markdown: str) -> str:
+    """The page's ``#`` heading (its first heading)."""
+    for line in markdown.splitlines():
+        heading = _HEADING.match(line)
+        if heading:
+            return heading["title"]
+    return ""
+
+
+def benchmark_tables(folder: Path) -> str:
+    """Every ``folder/*.md`` table, each under a ``##`` heading of its name, as Markdown."""
+    parts = []
+    for table in sorted(folder.glob("*.md")):
+        parts += [f"## `{table.stem}`", "", table.read_text(encoding="utf-8").strip(), ""]
+    return "\n".join(parts) if parts else "No benchmark has written its table yet."
+
+
+def topic_names(topics: Path) -> list[str]:
+    """The topics in guide order: :data:`ORDER` first, then the others alphabetically."""
+    names = [p.stem for p in sorted(topics.glob("*.md"))]
+    return [n for n in ORDER if n in names] + [n for n in names if n not in ORDER]
+
+
 def _write(path: Path, text: str) -> None:
     if path.is_file() and path.read_text(encoding="utf-8") == text:
         return  # unchanged: Sphinx keeps the page's cached doctree
@@ -224,28 +284,32 @@ def _write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def write_guide(srcdir: Path, readme: Path) -> list[str]:
-    """Write ``guide/index.rst`` and one page per README section; return the slugs."""
-    root = readme.parent
+def write_guide(srcdir: Path, topics: Path, readme: Path | None = None,
+                benchmarks: Path | None = None) -> list[str]:
+    """Write ``guide/index.rst``, one page per ``topics/*.md`` and, given ``readme``,
+    ``guide/overview.rst``; return the topic names in guide order."""
     folder = srcdir / GUIDE
     folder.mkdir(exist_ok=True)
-    intro, parts = sections(readme.read_text(encoding="utf-8"))
-    intro_md = "\n".join(line for line in intro.splitlines() if not line.startswith("# "))
-    slugs = []
-    for title, body in parts:
-        name = slug(title)
-        while name in slugs:
-            name += "-2"
-        slugs.append(name)
-        _write(folder / f"{name}.rst", convert(body, folder, root))
-    index = ["User guide", "==========", "", convert(intro_md, folder, root).rstrip(), "",
-             "The pages below are the sections of the README.", "",
-             ".. toctree::", "   :maxdepth: 2", ""] + [f"   {s}" for s in slugs]
+    names = topic_names(topics)
+    TOPICS.clear()
+    TOPICS.update(names)
+    for name in names:
+        markdown = (topics / f"{name}.md").read_text(encoding="utf-8")
+        if benchmarks is not None and BENCHMARK_TABLES in markdown:
+            markdown = markdown.replace(BENCHMARK_TABLES, benchmark_tables(benchmarks))
+        _write(folder / f"{name}.rst", convert(demote(markdown), folder, topics))
+    keep = set(names)
+    if readme is not None:
+        _write(folder / "overview.rst", convert(demote(readme.read_text(encoding="utf-8")), folder, readme.parent))
+        keep.add("overview")
+    index = ["User guide", "==========", "",
+             "One page per topic; the source of each is ``docs/topics/<topic>.md``.", "",
+             ".. toctree::", "   :maxdepth: 2", ""] + [f"   {n}" for n in names]
     _write(folder / "index.rst", "\n".join(index) + "\n")
     for stale in folder.glob("*.rst"):
-        if stale.stem not in slugs and stale.stem != "index":
+        if stale.stem not in keep and stale.stem != "index":
             stale.unlink()
-    return slugs
+    return names
 
 
 def write_page(srcdir: Path, name: str, markdown: Path) -> None:
@@ -260,13 +324,16 @@ def write_page(srcdir: Path, name: str, markdown: Path) -> None:
 def _builder_inited(app) -> None:
     srcdir = Path(app.srcdir)
     readme = Path(app.config.readme_path)
-    write_guide(srcdir, readme)
+    write_guide(srcdir, Path(app.config.guide_topics), readme, Path(app.config.benchmark_tables))
     for name, path in app.config.markdown_pages.items():
         write_page(srcdir, name, readme.parent / path)
 
 
 def setup(app):
-    app.add_config_value("readme_path", str(Path(__file__).resolve().parent.parent / "README.md"), "env")
+    here = Path(__file__).resolve().parent
+    app.add_config_value("readme_path", str(here.parent / "README.md"), "env")
+    app.add_config_value("guide_topics", str(here / "topics"), "env")
+    app.add_config_value("benchmark_tables", str(here / "benchmarks"), "env")
     app.add_config_value("markdown_pages", {}, "env")
     app.connect("builder-inited", _builder_inited)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -1,9 +1,11 @@
 """The Sphinx site builds with warnings as errors, so that a broken
-docstring or a README construct the converter mangles fails CI; and the
-README-to-page converter (docs/readme_pages.py) keeps what it converts."""
+docstring or a Markdown construct the converter mangles fails CI; every
+guide page (docs/topics/*.md) is in the site's navigation; and the
+Markdown-to-page converter (docs/readme_pages.py) keeps what it converts."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -33,13 +35,37 @@ def test01_builds_without_warnings(site):
     assert "WARNING" not in run.stderr and "ERROR" not in run.stderr, run.stderr[-4000:]
 
 
-def test02_every_readme_section_is_a_page(site):
+def test02_every_guide_topic_is_a_page_in_the_navigation(site):
     _, html = site
-    _, parts = readme_pages.sections((ROOT / "README.md").read_text(encoding="utf-8"))
-    assert len(parts) >= 10
-    for title, _ in parts:
-        page = html / "guide" / f"{readme_pages.slug(title)}.html"
-        assert page.is_file(), title
+    topics = sorted((DOCS / "topics").glob("*.md"))
+    assert len(topics) >= 10
+    index = (html / "guide" / "index.html").read_text(encoding="utf-8")
+    for topic in topics:
+        assert (html / "guide" / f"{topic.stem}.html").is_file(), topic.name
+        assert f'href="{topic.stem}.html"' in index, topic.name  # in the guide's toctree
+    assert (html / "guide" / "overview.html").is_file()  # the README
+
+
+def test02b_readme_links_into_the_guide(site):
+    """The README's guide links name real topics, and the site turns them into page links."""
+    _, html = site
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    linked = set(re.findall(r"\]\(docs/topics/([\w-]+)\.md\)", readme))
+    assert len(linked) >= 10
+    assert all((DOCS / "topics" / f"{name}.md").is_file() for name in linked), linked
+    overview = (html / "guide" / "overview.html").read_text(encoding="utf-8")
+    for name in linked:
+        assert f'href="{name}.html"' in overview, name
+
+
+def test02c_benchmark_tables_are_on_the_benchmarks_page(site):
+    _, html = site
+    page = (html / "guide" / "benchmarks.html").read_text(encoding="utf-8")
+    tables = sorted((DOCS / "benchmarks").glob("*.md"))
+    assert tables
+    for table in tables:
+        command = re.search(r"Produced by `([^`]+)`", table.read_text(encoding="utf-8"))[1]
+        assert command.split()[1] in page, table.name  # the script's path, under the table's heading
 
 
 def test03_api_pages_document_the_public_api(site):
@@ -80,6 +106,29 @@ class TestConverter:
         assert ".. list-table::" in rst and "   * - \\ ``1``\n" in rst
         assert ".. code-block:: python\n\n   print(1)" in rst
         assert "text\n\n.. image:: ../gallery/x.png\n   :alt: alt" in rst
+
+    def test04_topic_links_comments_and_headings(self, monkeypatch):
+        monkeypatch.setattr(readme_pages, "TOPICS", {"fitting"})
+        rst = self.convert("see [fitting](fitting.md), [the fit](docs/topics/fitting.md) and [x](other.md);"
+                           " 1.08<!--figure:halftone--> ms")
+        assert rst.count(r":doc:`fitting </guide/fitting>`") == 1 and ":doc:`the fit </guide/fitting>`" in rst
+        assert "other (other.md)" not in rst and "x (other.md)" in rst
+        assert "figure" not in rst and "1.08 ms" in rst
+        demoted = readme_pages.demote("# T\n\n```\n# code\n```\n## S\n")
+        assert demoted.startswith("## T\n") and "\n# code\n" in demoted and "\n### S" in demoted
+        rst = self.convert(demoted)
+        assert rst.startswith("=" * 4 + "\nT\n" + "=" * 4) and "S\n----" in rst
+
+    def test05_benchmark_tables(self, tmp_path):
+        (tmp_path / "b.md").write_text("Produced by `python benchmarks/b.py`.\n\n| a |\n|---|\n| 1 |\n")
+        (tmp_path / "a.md").write_text("Produced by `python benchmarks/a.py`.\n")
+        text = readme_pages.benchmark_tables(tmp_path)
+        assert text.index("## `a`") < text.index("## `b`") and "| 1 |" in text
+
+    def test06_topic_order(self, tmp_path):
+        for name in ("zeta", "fitting", "alpha", "plugins"):
+            (tmp_path / f"{name}.md").write_text(f"# {name}\n")
+        assert readme_pages.topic_names(tmp_path) == ["plugins", "fitting", "alpha", "zeta"]
 
     def test03_sections_skip_fenced_headings(self):
         intro, parts = readme_pages.sections("# P\nintro\n## A\n```\n## not\n```\n## B\n")
