@@ -25,9 +25,7 @@ written last, atomically, so an interrupted run leaves the previous
 from __future__ import annotations
 
 import datetime
-import html
 import json
-import re
 import sys
 import time
 from dataclasses import dataclass, field
@@ -441,225 +439,41 @@ def _rel(path: Path, report: Report) -> str:
     return Path(path).resolve().relative_to(report.out_dir.resolve()).as_posix()
 
 
-_CSS = """
-body { font: 15px/1.45 system-ui, sans-serif; margin: 0 auto; max-width: 1240px; padding: 0 20px 40px;
-       color: #1d1d1f; background: #f4f4f2; }
-h1 { margin: 28px 0 4px; } h2 { margin: 40px 0 6px; border-bottom: 1px solid #ccc; padding-bottom: 4px; }
-h3 { margin: 22px 0 8px; font-size: 16px; }
-.meta { color: #555; font-size: 13px; }
-.grid { display: flex; flex-wrap: wrap; gap: 14px; align-items: flex-start; }
-figure { margin: 0; background: #fff; border: 1px solid #ddd; border-radius: 4px; padding: 8px;
-         width: min-content; }
-figure img { display: block; background: #222; outline: 1px solid #bbb; }
-figcaption { font-size: 13px; margin-top: 6px; min-width: 180px; }
-figcaption b { display: block; }
-code { font-size: 12px; background: #ecece8; padding: 1px 4px; border-radius: 3px; word-break: break-all; }
-table { border-collapse: collapse; background: #fff; font-size: 13px; margin: 8px 0; }
-td, th { border: 1px solid #ddd; padding: 4px 8px; text-align: left; vertical-align: top; }
-th { background: #ecece8; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
-.note { color: #8a5a00; }
-nav a { margin-right: 12px; }
-"""
-
-
 def page(report: Report) -> str:
-    """The HTML of ``index.html`` (relative links only)."""
+    """The HTML of ``index.html`` (relative links only), from the template ``report.html.j2``."""
     import pbrmodels
+    from pbrmodels.templates import render
 
-    e = html.escape
     manifests = []
     for (name, _), r in report.renders.items():
         if r.manifest not in manifests:
             manifests.append(r.manifest)
-    now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
-    out = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
-           f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
-           f"<title>pbrmodels report ({e(report.quality)})</title><style>{_CSS}</style></head><body>",
-           "<h1>pbrmodels: empirical illumination models next to physically based references</h1>",
-           f"<p class='meta'>Quality <b>{e(report.quality)}</b> · generated {e(now)} in "
-           f"{report.seconds:.0f} s · every image links to its PNG, every EXR (float32, linear, with its "
-           f"settings in the header) is beside it · differences: ΔE2000 (CIELAB, D65) with B the reference.</p>",
-           "<nav>" + "".join(f"<a href='#{e(m.name)}'>{e(m.name)}</a>" for m in manifests)
-           + "<a href='#previews'>material previews</a>"
-           + ("<a href='#halftone'>halftoning</a>" if report.halftone else "") + "<a href='#fits'>fits</a>"
-           + ("<a href='#summary'>differences at a glance</a>" if report.comparisons else "") + "</nav>"]
-
-    out.append(_summary_html(report))
-
-    # ---------------------------------------------------- scenes
-    for m in manifests:
-        out.append(f"<h2 id='{e(m.name)}'>{e(m.title)}</h2><p>{e(m.description)}</p>")
-        out.append(f"<p class='meta'>Scene <code>{e(str(_short_path(m.renders[0].scene)))}</code>, "
-                   f"manifest <code>{e(str(_short_path(m.path)))}</code>, variant {e(m.variant)}.</p>")
-        out.append("<div class='grid'>")
-        for render in m.renders:
-            r = report.renders[(m.name, render.label)]
-            md = r.metadata
-            out.append(
-                f"<figure><a href='{e(_rel(r.png, report))}'><img src='{e(_rel(r.png, report))}' "
-                f"width='{md['resolution'][0]}' height='{md['resolution'][1]}' alt='{e(render.title)}'></a>"
-                f"<figcaption><b>{e(render.title)}</b>{e(render.caption)}<br>"
-                f"<code>{e(json.dumps(render.integrator))}</code><br>"
-                f"{md['spp']} spp, seed {md['seed']}, {md['seconds']:.1f} s, {e(error_text(md))} · "
-                f"<a href='{e(_rel(r.exr, report))}'>EXR</a></figcaption></figure>")
-        out.append("</div>")
-        comps = [c for c in report.comparisons if c.manifest is m]
-        for c in comps:
-            out.append(_comparison_html(c, report))
-
-    # ---------------------------------------------------- previews
-    out.append("<h2 id='previews'>Material previews: every plugin beside its Mitsuba reference</h2>")
-    if report.previews:
-        out.append("<p>Each material on a sphere over a gray Lambertian floor, lit by a point light and a dim "
-                   "uniform sky (<code>pbrmodels.scenes.material_preview</code>, <code>path</code> with "
-                   "max_depth 3).</p>")
-        sheet = report.out_dir / "previews" / "contact_sheet.png"
-        if sheet.exists():
-            out.append(f"<p><a href='{e(_rel(sheet, report))}'><img src='{e(_rel(sheet, report))}' "
-                       f"alt='contact sheet' style='max-width:100%'></a></p>")
-        out.append("<table><tr><th>material</th><th>plugin</th><th>parameters</th><th>spp</th><th>files</th></tr>")
-        for name, p in report.previews.items():
-            md = p["metadata"]
-            params = {k: v for k, v in md.get("parameters", {}).items() if k != "type"}
-            out.append(f"<tr><td>{e(name)}</td><td>{e(str(md.get('plugin', '')))}</td>"
-                       f"<td><code>{e(json.dumps(params))}</code></td><td class='num'>{md.get('spp', '')}</td>"
-                       f"<td><a href='{e(_rel(Path(p['png']), report))}'>PNG</a> "
-                       f"<a href='{e(_rel(Path(p['exr']), report))}'>EXR</a></td></tr>")
-        out.append("</table>")
-    else:
-        out.append(f"<p class='note'>Material previews {e(report.preview_note)}.</p>")
-
-    # ---------------------------------------------------- halftoning
-    if report.halftone:
-        h = report.halftone
-        out.append("<h2 id='halftone'>Halftoning</h2>"
-                   f"<p>The <code>{e(h['source'])}</code> preview at two levels by every method of "
-                   "<code>pbrmodels.halftone</code> (error diffusion in serpentine order), each with its MSE "
-                   "after a Gaussian model of the eye (lower is better).</p>"
-                   f"<p><a href='{e(_rel(Path(h['sheet']), report))}'><img src='{e(_rel(Path(h['sheet']), report))}' "
-                   "alt='halftoning methods' style='max-width:100%'></a></p><table><tr><th>method</th>"
-                   "<th>eye-filtered MSE</th></tr>"
-                   + "".join(f"<tr><td>{e(k)}</td><td class='num'>{v:.3e}</td></tr>" for k, v in h["figures"].items())
-                   + "</table>")
-
-    # ---------------------------------------------------- fits
-    out.append("<h2 id='fits'>Default fits</h2>")
-    if report.fits:
-        keys = list(dict.fromkeys(k for row in report.fits for k in row))
-        out.append("<table><tr>" + "".join(f"<th>{e(k)}</th>" for k in keys) + "</tr>")
-        for row in report.fits:
-            out.append("<tr>" + "".join(_cell(row.get(k)) for k in keys) + "</tr>")
-        out.append("</table>")
-    else:
-        out.append(f"<p class='note'>{e(report.fit_note or 'no fits')}.</p>")
-    if report.sweep_plots:
-        out.append("<p>The committed default sweep (<code>data/fits/</code>: 6 metals, glass and plastic, "
-                   "Beckmann and GGX, 8 α, every model): fitted Blinn-Phong n against Walter's 2/α² − 2, "
-                   "Torrance–Sparrow m against the identity, and fit error against α.</p><div class='grid'>"
-                   + "".join(f"<figure><a href='{e(_rel(p, report))}'><img src='{e(_rel(p, report))}' "
-                             f"width='420' alt='{e(p.stem)}'></a><figcaption>{e(p.stem)}</figcaption></figure>"
-                             for p in report.sweep_plots) + "</div>")
-
-    # ---------------------------------------------------- measured materials
-    if report.measured:
-        out.append(_measured_html(report))
-
-    # ---------------------------------------------------- reproduce
-    versions = pbrmodels.versions()
-    out.append("<h2>Reproduce</h2><p><code>pbrmodels report --out DIR --quality "
-               f"{e(report.quality)}</code>; one render: <code>pbrmodels render cornell_box --integrator gi "
-               "--out gi.exr</code>; a comparison: <code>pbrmodels compare A.exr B.exr --out diff.png</code>.</p>"
-               "<table><tr>" + "".join(f"<th>{e(k)}</th>" for k in versions) + "</tr><tr>"
-               + "".join(f"<td>{e(v)}</td>" for v in versions.values()) + "</tr></table>")
-    out.append("</body></html>")
-    return "\n".join(out) + "\n"
-
-
-def _measured_html(report: Report) -> str:
-    """Each measured material's render beside its fitted models' renders, with ΔE2000."""
-    e = html.escape
-    out = ["<h2 id='measured'>Measured materials beside their fits</h2>",
-           "<p>Each MERL material (<code>merl</code> plugin) in the material preview scene, then every model "
-           "fitted to it on the table's own bins (<code>--sample-set measured</code>, θ &lt; 80°), rendered at "
-           "the same settings; ΔE2000 (mean and 95th percentile) of each fit's render against the measured "
-           "one, and the fit's relative RMS error of f cos θo in BRDF space.</p>"]
-    for m in report.measured:
-        out.append(f"<h3>{e(m['material'])}</h3><p class='meta'><code>{e(m['file'])}</code>, "
-                   f"{m['samples']} bins fitted, {m['spp']} spp.</p><div class='grid'>")
-        width, height = m["resolution"]
-        png = _rel(Path(m["measured"]["png"]), report)
-        out.append(f"<figure><a href='{e(png)}'><img src='{e(png)}' width='{width}' height='{height}' "
-                   f"alt='{e(m['material'])}'></a><figcaption><b>measured</b>MERL table</figcaption></figure>")
-        for f in m["fits"]:
-            png = _rel(Path(f["png"]), report)
-            heat = _rel(Path(f["delta_e_png"]), report)
-            out.append(f"<figure><a href='{e(png)}'><img src='{e(png)}' width='{width}' height='{height}' "
-                       f"alt='{e(f['model'])}'></a><figcaption><b>{e(f['model'])}</b>"
-                       f"ΔE2000 mean {f['delta_e_mean']:.2f}, p95 {f['delta_e_p95']:.2f}<br>"
-                       f"BRDF rel. RMS {f['rms_fitted']:.3f} · <a href='{e(heat)}'>ΔE map</a></figcaption></figure>")
-        out.append("</div>")
-    return "\n".join(out)
-
-
-def _comparison_html(c: ComparisonResult, report: Report) -> str:
-    e = html.escape
-    title = f"{c.comparison.a} vs {c.comparison.b}"
-    if c.difference is None:
-        return f"<h3>{e(title)}</h3><p class='note'>Not compared: {e(c.note)}.</p>"
-    d = c.difference
-
-    def fig(path: Path, caption: str, width: int) -> str:
-        return (f"<figure><a href='{e(_rel(path, report))}'><img src='{e(_rel(path, report))}' width='{width}' "
-                f"alt='{e(_text(caption))}'></a><figcaption>{caption}</figcaption></figure>")
-
-    w = d.width
-    parts = [f"<h3 id='{e(_anchor(c))}'>{e(title)}</h3><p>{e(c.comparison.caption)}</p><div class='grid'>",
-             fig(c.a.png, f"<b>A: {e(c.comparison.a)}</b>", w),
-             fig(c.b.png, f"<b>B (reference): {e(c.comparison.b)}</b>", w),
-             fig(c.delta_e_png, "<b>ΔE2000 of A against B</b>viridis false colour; scale in the bar", w),
-             fig(c.b_minus_a_png, "<b>B − A</b>linear, clipped at 0: what B has that A lacks", w),
-             "</div>",
-             "<table><tr><th>RMSE</th><th>relMSE</th><th>mean ΔE2000</th><th>95th pct ΔE2000</th></tr>"
-             f"<tr><td class='num'>{d.rmse:.4g}</td><td class='num'>{d.relmse:.4g}</td>"
-             f"<td class='num'>{d.delta_e_mean:.2f}</td><td class='num'>{d.delta_e_p95:.2f}</td></tr></table>"]
-    return "".join(parts)
-
-
-def _text(markup: str) -> str:
-    """The plain text of a caption's HTML (for ``alt``): tags dropped, entities decoded."""
-    return " ".join(html.unescape(re.sub(r"<[^>]*>", " ", markup)).split())
+    sheet = report.out_dir / "previews" / "contact_sheet.png"
+    keys = list(dict.fromkeys(k for row in report.fits or [] for k in row))
+    return render(
+        "report.html.j2", report=report, manifests=manifests,
+        now=datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z"),
+        summary=[c for c in report.comparisons if c.difference is not None],
+        contact_sheet=sheet if report.previews and sheet.exists() else None,
+        fit_keys=keys, fit_rows=[[_cell(row.get(k)) for k in keys] for row in report.fits or []],
+        versions=pbrmodels.versions(), rel=lambda path: _rel(Path(path), report), anchor=_anchor,
+        short_path=lambda path: str(_short_path(path)), error_text=error_text,
+        preview_parameters=lambda md: {k: v for k, v in md.get("parameters", {}).items() if k != "type"})
 
 
 def _anchor(c: ComparisonResult) -> str:
     return f"{c.manifest.name}--{_file_label(c.comparison.a)}--{_file_label(c.comparison.b)}"
 
 
-def _summary_html(report: Report) -> str:
-    """One table with the figures of every comparison, linking to each."""
-    e = html.escape
-    rows = [c for c in report.comparisons if c.difference is not None]
-    if not rows:
-        return ""
-    out = ["<h2 id='summary'>Differences at a glance</h2><table><tr><th>scene</th><th>A</th>"
-           "<th>B (reference)</th><th>mean ΔE2000</th><th>95th pct ΔE2000</th><th>RMSE</th><th>relMSE</th></tr>"]
-    for c in rows:
-        d = c.difference
-        out.append(f"<tr><td>{e(c.manifest.name)}</td><td><a href='#{e(_anchor(c))}'>{e(c.comparison.a)}</a></td>"
-                   f"<td>{e(c.comparison.b)}</td><td class='num'>{d.delta_e_mean:.2f}</td>"
-                   f"<td class='num'>{d.delta_e_p95:.2f}</td><td class='num'>{d.rmse:.4g}</td>"
-                   f"<td class='num'>{d.relmse:.4g}</td></tr>")
-    out.append("</table>")
-    return "".join(out)
-
-
-def _cell(value) -> str:
+def _cell(value) -> dict:
+    """How the fit table shows a value: ``{"kind": "num" | "code" | "text", "text": ...}``."""
     if isinstance(value, float):
-        return f"<td class='num'>{value:.4g}</td>"
+        return {"kind": "num", "text": f"{value:.4g}"}
     if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-        return f"<td class='num'>{value}</td>"
+        return {"kind": "num", "text": str(value)}
     if isinstance(value, (list, dict, tuple)):
-        return f"<td><code>{html.escape(json.dumps(value, default=str))}</code></td>"
-    return f"<td>{html.escape('' if value is None else str(value))}</td>"
+        return {"kind": "code", "text": json.dumps(value, default=str)}
+    return {"kind": "text", "text": "" if value is None else str(value)}
 
 
 def _short_path(path: Path) -> Path:

@@ -243,3 +243,16 @@ def test06_cli_errors(tmp_path, capsys):
     (tmp_path / "file").write_text("")
     assert cli.main(["report", "--out", str(tmp_path / "file" / "o")]) == 2
     assert "cannot write to" in capsys.readouterr().err
+
+
+def test07_page_escapes_every_value():
+    """The page is a Jinja2 template with autoescaping: markup and quotes in any value stay text,
+    in element content and in attributes alike."""
+    from pbrmodels.report import Report, page
+
+    hostile = "<img src=x onerror=alert(1)> 'quoted' & \"double\""
+    html = page(Report(out_dir=Path("."), quality="preview", fits=[{"model": hostile, "kd": [0.1, hostile]}],
+                       fit_note=hostile, preview_note=hostile))
+    assert "<img src=x" not in html and "onerror=alert(1)> 'quoted'" not in html
+    assert "&lt;img src=x onerror=alert(1)&gt; &#39;quoted&#39; &amp; &#34;double&#34;" in html
+    assert "<td><code>[0.1, &#34;&lt;img" in html  # a list is JSON in code, escaped once

@@ -182,3 +182,18 @@ def test_cli_unusable_cuda_variant_exits_2(capsys):
     assert main(["validate", "diffuse", "--variant", "cuda_ad_rgb", "--quick"]) == 2
     assert "cannot activate variant 'cuda_ad_rgb' on this machine" in capsys.readouterr().err
     validate({"type": "diffuse"}, quick=True)  # the default variant works again afterwards
+
+
+def test_page_escapes_every_value():
+    """The page is a Jinja2 template with autoescaping: a BSDF's type, a message or an image name
+    with markup or quotes stays text."""
+    from pbrmodels.validation import CheckResult, Report
+    from pbrmodels.validation.html import render_html
+
+    hostile = "<script>x</script> 'q' & \"d\""
+    report = Report({"type": hostile}, "llvm_ad_rgb", False, [
+        CheckResult("energy", hostile, 0.5, 1.002, "pass", hostile)])
+    page = render_html(report, {"albedo": "a'b.png", "chi2": ["c<d.png"]})
+    assert "<script>" not in page and page.count("&lt;script&gt;x&lt;/script&gt; &#39;q&#39; &amp; &#34;d&#34;") >= 3
+    assert "src='a&#39;b.png'" in page and "src='c&lt;d.png'" in page
+    assert "<div class='banner pass'>every check passed</div>" in page

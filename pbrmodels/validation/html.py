@@ -9,7 +9,6 @@ the plane of incidence.
 
 from __future__ import annotations
 
-import html
 import json
 import math
 from pathlib import Path
@@ -160,68 +159,19 @@ def plot_lobes(report: Report, path: Path) -> str | None:
     return _save(fig, path)
 
 
-STYLE = """
-body { font-family: system-ui, sans-serif; margin: 2em; max-width: 1250px; color: #222; }
-table { border-collapse: collapse; margin: 1em 0; font-size: 14px; }
-td, th { border-bottom: 1px solid #ddd; padding: 4px 10px; text-align: left; vertical-align: top; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-.pass { color: #1a7f37; font-weight: bold; } .fail { color: #cf222e; font-weight: bold; }
-.skip { color: #777; font-weight: bold; } .claim { color: #666; font-size: 12px; }
-.banner { padding: 0.6em 1em; border-radius: 6px; font-size: 18px; display: inline-block; }
-.banner.pass { background: #dafbe1; } .banner.fail { background: #ffebe9; }
-img { max-width: 100%; border: 1px solid #eee; margin: 0.5em 0; } code { background: #f4f4f4; padding: 1px 4px; }
-"""
-
-
 def render_html(report: Report, images: dict) -> str:
-    """The page: verdict, the table of checks, then the figures with what to look for."""
-    e = html.escape
-    ok = report.passed
-    banner = ("every check passed" if ok else
-              "FAILED: " + ", ".join(c.name for c in report.failures))
-    rows = []
-    for c in report.checks:
-        stat = "–" if math.isnan(c.statistic) else f"{c.statistic:.4g}"
-        thr = "–" if math.isnan(c.threshold) else f"{c.threshold:.4g}"
-        secs = "" if math.isnan(c.seconds) else f"{c.seconds:.1f} s"
-        rows.append(f"<tr><td><code>{e(c.name)}</code><div class='claim'>{e(c.claim)}</div></td>"
-                    f"<td class='{c.verdict}'>{c.verdict}</td><td class='num'>{stat}</td>"
-                    f"<td class='num'>{thr}</td><td class='num'>{secs}</td><td>{e(c.message)}</td></tr>")
-    parts = [
-        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
-        f"<title>validate {e(str(report.bsdf.get('type')))}</title><style>{STYLE}</style></head><body>",
-        f"<h1>BSDF validation: <code>{e(str(report.bsdf.get('type')))}</code></h1>",
-        f"<p><code>{e(json.dumps(report.bsdf))}</code> in <code>{e(report.variant)}</code>"
-        f"{' with the quick settings' if report.quick else ''}</p>",
-        f"<div class='banner {'pass' if ok else 'fail'}'>{e(banner)}</div>",
-        "<table><tr><th>check</th><th>verdict</th><th>statistic</th><th>threshold</th><th>time</th>"
-        "<th>message</th></tr>", *rows, "</table>",
-        "<p>Data: <a href='validation.json'>validation.json</a>.</p>",
-    ]
-    if images.get("albedo"):
-        parts += ["<h2>Directional albedo</h2>",
-                  "<p>Lines: ∫ f cos θo dωo by quadrature of <code>eval</code>; points: the mean weight of "
-                  "<code>sample</code>. Points off their line mean that <code>sample</code>'s weights or "
-                  "directions disagree with <code>eval</code>; a line above ρ = 1 is an energy gain.</p>",
-                  f"<img src='{images['albedo']}' alt='albedo curves'>"]
-    if images.get("lobes"):
-        parts += ["<h2>The lobe in the plane of incidence</h2>",
-                  "<p>f·cos θo (black) and the pdf times the albedo (orange, dashed) for wo in the plane of "
-                  "incidence, the normal pointing up. A sampler exactly proportional to the lobe draws the "
-                  "orange curve on the black one; a good one follows its shape; a pdf off by a factor "
-                  "stands apart from it.</p>",
-                  f"<img src='{images['lobes']}' alt='polar plots of the lobe'>"]
-    chi2_images = images.get("chi2", [])
-    if chi2_images:
-        parts += ["<h2>χ² tests: observed against expected</h2>",
-                  "<p>Mitsuba's <code>ChiSquareTest</code>: the histogram of sampled directions (left) and "
-                  "the pdf integrated over the same cells (middle) on a sphere parametrised with its pole "
-                  "at +y, so the lobe sits on the equator; the residuals (right, (observed − expected)/√expected, "
-                  "clipped to ±10) must look like noise of about ±3, without structure. A small lobe gets "
-                  "a second, zoomed row.</p>"]
-        parts += [f"<img src='{name}' alt='chi2 histograms'>" for name in chi2_images]
-    parts.append("</body></html>")
-    return "\n".join(parts)
+    """The page: verdict, the table of checks, then the figures with what to look for
+    (the template ``validation.html.j2``)."""
+    from pbrmodels.templates import render
+
+    def number(value: float, suffix: str = "", form: str = ".4g", missing: str = "–") -> str:
+        return missing if math.isnan(value) else f"{value:{form}}{suffix}"
+
+    rows = [{"check": c, "statistic": number(c.statistic), "threshold": number(c.threshold),
+             "seconds": number(c.seconds, " s", ".1f", missing="")} for c in report.checks]
+    banner = "every check passed" if report.passed else "FAILED: " + ", ".join(c.name for c in report.failures)
+    return render("validation.html.j2", report=report, images=images, rows=rows, banner=banner,
+                  bsdf_type=str(report.bsdf.get("type")))
 
 
 def write_report(report: Report, out) -> Path:
