@@ -33,12 +33,15 @@ from pathlib import Path
 
 import numpy as np
 
-import timing  # before the path is cut below: it lives in this folder
-
 # This file's folder first on sys.path would make `import distributed` import this file, not Dask's package.
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 sys.path.insert(0, str(_HERE.parent))
+# timing.py lives in this folder: imported with the folder on the path for that one import only (Dask's
+# spawned workers run this module's top level again, with the parent's path).
+sys.path.insert(0, str(_HERE))
+import timing  # noqa: E402
+sys.path.remove(str(_HERE))
 
 
 def timed_render(scene, parameters, plan, executor=None, threads=None):
