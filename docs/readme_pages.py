@@ -7,8 +7,8 @@ writes each as ``guide/<topic>.rst`` (into the source folder, like
 every topic (so a new ``docs/topics/*.md`` is in the navigation without an
 edit), and the README as ``guide/overview.rst``. It converts the Markdown
 the pages use: headings, paragraphs, ``-`` and numbered lists, fenced and
-indented code blocks, pipe tables, images, links, ``code`` and **bold**.
-Everything else is escaped as plain text, so a page edit cannot break the
+indented code blocks, pipe tables, images, links, ``code``, *emphasis* and
+**bold**. Everything else is escaped as plain text, so a page edit cannot break the
 build.
 
 - Image paths are relative to the Markdown file (``docs/gallery/x.png`` in
@@ -38,7 +38,8 @@ BENCHMARK_TABLES = "<!-- benchmark-tables -->"
 TOPICS: set[str] = set()
 
 _INLINE = re.compile(r"(?P<code>`[^`]+`)|(?P<link>!?\[(?P<text>[^\]]+)\]\((?P<url>[^)\s]+)\))"
-                     r"|(?P<bold>\*\*(?P<strong>.+?)\*\*)", re.DOTALL)
+                     r"|(?P<bold>\*\*(?P<strong>.+?)\*\*)"
+                     r"|(?<![\w*\\])\*(?P<em>[^*\s](?:[^*]*[^*\s])?)\*(?![\w*])", re.DOTALL)
 _SPECIAL = re.compile(r"([\\*`_|])")
 _IMAGE = re.compile(r"^!\[(?P<alt>[^\]]*)\]\((?P<path>[^)\s]+)\)\s*$")
 _ITEM = re.compile(r"^(?P<indent> *)(?P<marker>[-*+]|\d+[.)]) (?P<text>.*)$")
@@ -78,6 +79,8 @@ def inline(text: str) -> str:
                 out.append(rf"\ `{label} <{url}>`__\ ")
             else:
                 out.append(f"{label} ({escape(url)})")
+        elif match["em"]:
+            out.append(rf"\ *{escape(match['em'].replace('`', ''))}*\ ")
         else:
             strong = escape(match["strong"].replace("`", "")).strip()
             out.append(rf"\ **{strong}**\ " if strong else "")

@@ -96,6 +96,8 @@ class TestConverter:
         assert r"x\_y \* z \| w" in rst and r"`site <https://x.org>`__" in rst
         # no escaped space before a line break: it would join the two lines' words
         assert "\\ \n" not in self.convert("see `a`\nand `b`")
+        rst = self.convert("the table *lights* and 2 * 3 * 4, a*b*c")
+        assert r"\ *lights*\ " in rst and r"2 \* 3 \* 4" in rst and r"a\*b\*c" in rst
 
     def test02_blocks(self):
         rst = self.convert("## T\n\npara\n\n    $ cmd --x\n\n- one\ncontinued\n- two\n\n"
