@@ -13,7 +13,7 @@ rounds (the load of a shared machine drifts):
 * two workers × cores/2 Dr.Jit threads (at least two: one deadlocks on EXR
   files) against one process on every core;
 * the per-pass time, the per-task overhead of Dask (no-op tasks through
-  :meth:`pbrmodels.distributed.DaskExecutor.map`, and render time minus
+  :meth:`pbrmodels.rendering.distributed.DaskExecutor.map`, and render time minus
   in-process time per pass), and the clusters' start-up time.
 
 Cluster start-up and each worker's first pass (scene load, kernel
@@ -47,7 +47,7 @@ sys.path.remove(str(_HERE))
 def timed_render(scene, parameters, plan, executor=None, threads=None):
     import drjit as dr
 
-    from pbrmodels.render import render_converged
+    from pbrmodels.rendering.render import render_converged
 
     if threads is not None:
         dr.set_thread_count(threads)
@@ -76,8 +76,8 @@ def main(argv=None) -> int:
     import drjit as dr
 
     import pbrmodels
-    from pbrmodels.distributed import DaskExecutor, drjit_threads
-    from pbrmodels.scene_library import DATA_SCENES
+    from pbrmodels.rendering.distributed import DaskExecutor, drjit_threads
+    from pbrmodels.scenes.library import DATA_SCENES
 
     pbrmodels.set_variant("llvm_ad_rgb")
     if args.estimate_only:
@@ -159,11 +159,11 @@ def estimate(overhead: float, startup: float, probe: int = 8, preview_report: st
     import json
 
     import pbrmodels
-    from pbrmodels.convergence import DEFAULT_PASSES, MIN_PASSES, TARGET_PASSES, pass_spp_for
-    from pbrmodels.render import render_converged
+    from pbrmodels.rendering.convergence import DEFAULT_PASSES, MIN_PASSES, TARGET_PASSES, pass_spp_for
+    from pbrmodels.rendering.render import render_converged
     from pbrmodels.report import PREVIEW_SETTINGS
-    from pbrmodels.scene_library import discover
-    from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
+    from pbrmodels.scenes.library import discover
+    from pbrmodels.scenes.builtin import PREVIEW_MATERIALS, material_preview
 
     measured = {}
     if preview_report:

@@ -99,7 +99,7 @@ def fit_times(repeat: int) -> dict:
     enable_jax_compilation_cache()  # as the command does
     explorer = Explorer(model="blinnphong", reference_kind="load_dict JSON", reference_text=json.dumps(REFERENCE))
     out = tempfile.mkdtemp(prefix="explore-bench-")
-    command = [sys.executable, "-m", "pbrmodels.cli", "fit", "blinnphong", "--reference", json.dumps(REFERENCE),
+    command = [sys.executable, "-m", "pbrmodels.shell.cli", "fit", "blinnphong", "--reference", json.dumps(REFERENCE),
                "--out", f"{out}/fit.json"]
 
     def cli():
@@ -118,7 +118,7 @@ def browser_times(repeat: int) -> list:
     from playwright.sync_api import sync_playwright
 
     folder = tempfile.mkdtemp(prefix="explore-bench-")
-    server = subprocess.Popen([sys.executable, "-m", "pbrmodels.cli", "explore", "--no-browser", "--port", "0",
+    server = subprocess.Popen([sys.executable, "-m", "pbrmodels.shell.cli", "explore", "--no-browser", "--port", "0",
                                "--url-file", f"{folder}/url"], stderr=subprocess.DEVNULL)
     try:
         from pathlib import Path

@@ -30,9 +30,9 @@ def noise_floor(spp: int, seed: int, resolution) -> tuple[float, float]:
     """Mean and 95th-percentile ΔE2000 between two renders of the reference (seeds ``seed``, ``seed`` + 1000)."""
     import numpy as np
 
-    from pbrmodels.compare import delta_E_2000
-    from pbrmodels.render import render_scene
-    from pbrmodels.scenes import material_preview
+    from pbrmodels.images.compare import delta_E_2000
+    from pbrmodels.rendering.render import render_scene
+    from pbrmodels.scenes.builtin import material_preview
 
     images = [render_scene(material_preview(REFERENCE, resolution), spp=spp, seed=s, variant="llvm_ad_rgb")[0]
               for s in (seed, seed + 1000)]

@@ -55,7 +55,7 @@ def lights():
 def terrain_scene(light: dict, size) -> dict:
     import mitsuba as mi
 
-    from pbrmodels.scene_library import DATA_SCENES
+    from pbrmodels.scenes.library import DATA_SCENES
 
     T = mi.ScalarTransform4f
     grey = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.7, 0.7, 0.7]}}
@@ -103,8 +103,8 @@ def main() -> None:
     import mitsuba as mi
 
     import pbrmodels
-    from pbrmodels.render import load_scene
-    from pbrmodels.scene_library import DATA_SCENES
+    from pbrmodels.rendering.render import load_scene
+    from pbrmodels.scenes.library import DATA_SCENES
 
     pbrmodels.set_variant("llvm_ad_rgb")
     print(f"llvm_ad_rgb, {args.size[0]}x{args.size[1]}, {args.spp} spp, {args.repeat} alternating rounds, "

@@ -38,8 +38,9 @@ import numpy as np
 
 import pbrmodels
 import timing
-from pbrmodels import compare, measured
-from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
+from pbrmodels import measured
+from pbrmodels.images import compare
+from pbrmodels.scenes.builtin import PREVIEW_MATERIALS, material_preview
 
 ANALYTIC = {"roughconductor": PREVIEW_MATERIALS["roughconductor"], "roughplastic": PREVIEW_MATERIALS["roughplastic"]}
 

@@ -27,7 +27,7 @@ import numpy as np
 
 import pbrmodels
 import timing
-from pbrmodels.scenes import material_preview
+from pbrmodels.scenes.builtin import material_preview
 
 PAIRS = [
     ({"type": "torrance_sparrow", "kd": 0.0, "ks": 1.0, "m": 0.2, "material": "Cu"},

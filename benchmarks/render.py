@@ -41,8 +41,8 @@ def main() -> None:
     import numpy as np
 
     import pbrmodels
-    from pbrmodels.render import load_scene
-    from pbrmodels.scene_library import DATA_SCENES
+    from pbrmodels.rendering.render import load_scene
+    from pbrmodels.scenes.library import DATA_SCENES
 
     pbrmodels.set_variant("llvm_ad_rgb")
     scene = load_scene(DATA_SCENES / "cornell_box.xml", {"resx": args.size, "resy": args.size})

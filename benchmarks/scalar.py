@@ -48,7 +48,7 @@ def main() -> None:
     import mitsuba as mi
 
     import pbrmodels
-    from pbrmodels.scenes import material_preview
+    from pbrmodels.scenes.builtin import material_preview
 
     setting = {"scalar_rgb": (tuple(args.scalar_size), args.scalar_spp), "llvm_ad_rgb": (tuple(args.size), args.spp)}
     scenes, samples = {}, {}

@@ -17,7 +17,7 @@ each to compile, then ``--repeat`` rounds alternating the candidates):
    ``volpath`` with its default roulette (rr_depth 5), at equal spp.
    Both are unbiased; the reference is volpathmis at ``--ref-spp``.
    Printed: seconds, the relative RMSE √(mean (x − ref)² / (ref² + ε))
-   (:func:`pbrmodels.compare.relative_mse`) of each at equal spp, and the
+   (:func:`pbrmodels.images.compare.relative_mse`) of each at equal spp, and the
    efficiency ratio 1 / (error² × time) of volpathmis over volpath.
 
     .venv/bin/python benchmarks/transparency.py [--spp 16] [--marble-spp 16] [--ref-spp 256] [--repeat 5]
@@ -62,9 +62,9 @@ def main() -> None:
     import mitsuba as mi
 
     import pbrmodels
-    from pbrmodels.compare import relative_mse
-    from pbrmodels.render import load_scene
-    from pbrmodels.scene_library import DATA_SCENES
+    from pbrmodels.images.compare import relative_mse
+    from pbrmodels.rendering.render import load_scene
+    from pbrmodels.scenes.library import DATA_SCENES
 
     pbrmodels.set_variant("llvm_ad_rgb")
     print(f"llvm_ad_rgb, {args.repeat} alternating rounds, {timing.load()}")

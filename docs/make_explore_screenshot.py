@@ -32,7 +32,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp(prefix="explore-shot-"))
-    server = subprocess.Popen([sys.executable, "-m", "pbrmodels.cli", "explore", "--no-browser", "--port", "0",
+    server = subprocess.Popen([sys.executable, "-m", "pbrmodels.shell.cli", "explore", "--no-browser", "--port", "0",
                                "--url-file", str(folder / "url")])
     try:
         while not (folder / "url").exists():

@@ -9,7 +9,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from pbrmodels.imaging import contact_sheet, read_image, write_png
+from pbrmodels.images.imaging import contact_sheet, read_image, write_png
 
 ROWS = {
     "cornell_box.png": [("cornell_box/direct", "direct light only"), ("cornell_box/gi", "global illumination"),

@@ -61,7 +61,7 @@ def load(key: str, count: int) -> np.ndarray | None:
 
 def store(key: str, f: np.ndarray, reference: dict, variant: str, sample_set: str) -> None:
     """Write samples for ``key``; a cache that cannot be written is skipped."""
-    from pbrmodels.atomic import atomic_path
+    from pbrmodels.base.atomic import atomic_path
 
     folder = cache_dir()
     try:
@@ -84,7 +84,7 @@ def load_record(key: str) -> dict | None:
 
 def store_record(key: str, record: dict) -> None:
     """Cache a small JSON-serializable ``record`` for ``key``; an unwritable cache is skipped."""
-    from pbrmodels.atomic import atomic_path
+    from pbrmodels.base.atomic import atomic_path
 
     folder = cache_dir()
     try:

@@ -267,6 +267,6 @@ def sample_set(name: str, max_theta_deg: float = 80.0) -> DirectionSet:
         return default_directions()
     if name == "measured":
         return measured_directions(float(max_theta_deg))
-    from pbrmodels.errors import UserError
+    from pbrmodels.base.errors import UserError
 
     raise UserError(f"unknown sample set {name!r}; choose from {', '.join(SAMPLE_SETS)}")

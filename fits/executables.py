@@ -181,7 +181,7 @@ def _store(key: str, executable) -> None:
     import jax
     from jax.experimental import serialize_executable
 
-    from pbrmodels.atomic import atomic_path
+    from pbrmodels.base.atomic import atomic_path
 
     try:
         payload, _, out_tree = serialize_executable.serialize(executable)

@@ -17,7 +17,7 @@ import warnings
 
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 from pbrmodels.fits.directions import DirectionSet, default_directions
 from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import MODEL_NAMES, FitModel

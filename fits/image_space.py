@@ -19,9 +19,9 @@ differentiable parameters (``kd``, ``ks``, ``n``, ``m``, ``F0``, ``eta``).
 
 **Target and judge: a converged reference.**  The reference is rendered
 in passes until its relative RMS standard error
-(:func:`pbrmodels.convergence.relative_error`) is at most
+(:func:`pbrmodels.rendering.convergence.relative_error`) is at most
 :data:`REFERENCE_TARGET_ERROR` (at most :data:`REFERENCE_MAX_SPP` samples
-per pixel, :func:`pbrmodels.render.render_converged`), once: the image is
+per pixel, :func:`pbrmodels.rendering.render.render_converged`), once: the image is
 cached on disk beside the BRDF samples (:mod:`pbrmodels.fits.cache`), keyed
 by the reference, the scene, its size, the target error and the Mitsuba
 version, and does not depend on ``seed``. It is the optimisation's target
@@ -56,12 +56,12 @@ them, computed in Dr.Jit so that ``prb`` differentiates it; its gradient
 is biased by the noise of a few-spp render (E[Lab(I)] ≠ Lab(E[I])). Both
 use colour-science's constants (:func:`lab_constants`). ``relmse``: the
 mean over pixels and channels of (I − R)² / (R² + ε) in linear RGB,
-ε = :data:`pbrmodels.compare.RELMSE_EPSILON` (Rousselle et al. 2011).
+ε = :data:`pbrmodels.images.compare.RELMSE_EPSILON` (Rousselle et al. 2011).
 ``l2``: the mean of (I − R)², dominated by the highlight. Which one gives
 the lowest ΔE2000 against the converged reference was measured on a grid
 of references (``benchmarks/image_losses.py``, the table in the guide);
 the default is the winner. The *reported* metric is CIEDE2000
-(:func:`pbrmodels.compare.delta_E_2000`) of both images clipped to
+(:func:`pbrmodels.images.compare.delta_E_2000`) of both images clipped to
 [0, 1], as :mod:`pbrmodels.fits.verify` reports it.
 
 **Seeds.**  Each step renders with a primal seed and a different adjoint seed
@@ -122,7 +122,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: Defaults of ``pbrmodels fit --image-space``.
 STEPS = 80
@@ -139,7 +139,7 @@ VALIDATIONS = 8
 VALIDATION_SPP = 64
 SEED = 0
 #: Depth of the ``prb`` integrator in the preview scene (direct light plus one
-#: bounce, as :func:`pbrmodels.scenes.material_preview`'s ``path``).
+#: bounce, as :func:`pbrmodels.scenes.builtin.material_preview`'s ``path``).
 MAX_DEPTH = 3
 #: The id the fitted material has in the preview scene.
 PREVIEW_MATERIAL = "material"
@@ -242,9 +242,9 @@ def model_bsdf(model: str, params: dict, material: str = PREVIEW_MATERIAL) -> di
 
 
 def preview_scene(bsdf: dict, resolution=RESOLUTION) -> dict:
-    """:func:`pbrmodels.scenes.material_preview` with ``bsdf`` and the ``prb``
+    """:func:`pbrmodels.scenes.builtin.material_preview` with ``bsdf`` and the ``prb``
     integrator (depth :data:`MAX_DEPTH`)."""
-    from pbrmodels.scenes import material_preview
+    from pbrmodels.scenes.builtin import material_preview
 
     return material_preview(bsdf, tuple(resolution), integrator={"type": "prb", "max_depth": MAX_DEPTH})
 
@@ -294,7 +294,7 @@ def load_xml_scene(path, material: str, bsdf: dict | None = None, resolution=Non
     """
     import mitsuba as mi
 
-    from pbrmodels.render import load_scene, mitsuba_message
+    from pbrmodels.rendering.render import load_scene, mitsuba_message
 
     path = Path(path)
     if bsdf is None and resolution is None:
@@ -439,7 +439,7 @@ def model_setup(model: str, scene: str | Path, material: str, start: dict | None
     ``resolution`` when given (:func:`scale_film`)."""
     import mitsuba as mi
 
-    from pbrmodels.render import mitsuba_message
+    from pbrmodels.rendering.render import mitsuba_message
 
     if str(scene) == "preview":
         if start is None:
@@ -498,7 +498,7 @@ def reference_setup(reference: dict, scene: str | Path, material: str, resolutio
     """The same scene with the reference BSDF as the material."""
     import mitsuba as mi
 
-    from pbrmodels.render import mitsuba_message
+    from pbrmodels.rendering.render import mitsuba_message
 
     if str(scene) == "preview":
         try:
@@ -523,10 +523,10 @@ def seed_of(seed: int, purpose: int, step: int = 0) -> int:
 
 
 def _render(setup: Setup, spp: int, seed: int) -> np.ndarray:
-    """A primal render at ``spp`` (in passes of bounded size, :func:`pbrmodels.render.render_converged`)."""
+    """A primal render at ``spp`` (in passes of bounded size, :func:`pbrmodels.rendering.render.render_converged`)."""
     import drjit as dr
 
-    from pbrmodels.render import render_converged
+    from pbrmodels.rendering.render import render_converged
 
     with dr.suspend_grad():
         return render_converged(setup.scene, integrator=setup.integrator, spp=spp, seed=seed).image[..., :3]
@@ -569,7 +569,7 @@ class LabConstants:
 @functools.lru_cache(maxsize=1)
 def lab_constants() -> LabConstants:
     """:class:`LabConstants` read off colour-science, as
-    :func:`pbrmodels.compare.linear_srgb_to_Lab` uses it: ``M`` from
+    :func:`pbrmodels.images.compare.linear_srgb_to_Lab` uses it: ``M`` from
     ``colour.RGB_to_XYZ`` (sRGB, no chromatic adaptation) and the D65 white
     (``colour.xy_to_XYZ``), the linear branch of
     ``colour.colorimetry.intermediate_lightness_function_CIE1976`` from two
@@ -580,7 +580,7 @@ def lab_constants() -> LabConstants:
     """
     import colour
 
-    from pbrmodels.compare import D65
+    from pbrmodels.images.compare import D65
 
     rgb_to_xyz = colour.RGB_to_XYZ(np.eye(3), colour.RGB_COLOURSPACES["sRGB"],
                                    chromatic_adaptation_transform=None, apply_cctf_decoding=False).T
@@ -637,7 +637,7 @@ def image_loss(image, target, loss: str):
     arrays, (H, W, 3)): ``lab``, ``lab_linear``, ``relmse`` or ``l2`` (module docstring)."""
     import drjit as dr
 
-    from pbrmodels.compare import RELMSE_EPSILON
+    from pbrmodels.images.compare import RELMSE_EPSILON
 
     numpy = isinstance(image, np.ndarray)
     if loss == "lab":
@@ -663,7 +663,7 @@ def image_loss(image, target, loss: str):
 
 def delta_e_map(image: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Per-pixel ΔE2000 of both images clipped to [0, 1]."""
-    from pbrmodels.compare import delta_E_2000
+    from pbrmodels.images.compare import delta_E_2000
 
     return delta_E_2000(np.clip(image, 0.0, 1.0), np.clip(target, 0.0, 1.0))
 
@@ -684,7 +684,7 @@ def _scene_identity(setup: Setup, scene, material: str) -> dict:
     else:
         import hashlib
 
-        from pbrmodels.scene_files import scene_files
+        from pbrmodels.scenes.files import scene_files
 
         try:
             digest = scene_files(scene).digest
@@ -711,9 +711,9 @@ def converged_reference(setup: Setup, reference: dict, identity: dict, *, varian
     "seconds"`` (of the render), ``"cached"`` (read from the cache this
     time), ``"seconds_this_time"``}``.
     """
-    from pbrmodels.atomic import atomic_path
+    from pbrmodels.base.atomic import atomic_path
     from pbrmodels.fits.cache import cache_dir
-    from pbrmodels.render import render_converged
+    from pbrmodels.rendering.render import render_converged
 
     started = time.perf_counter()
     key = _cache_key("converged reference", reference, identity, variant, target_error=target_error,
@@ -896,7 +896,7 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
     reference : the reference BSDF (``load_dict``) whose converged render is the target.
     reference_image : the target itself, (H, W, ≥3) linear RGB, instead of
         ``reference`` (``reference_image_name`` names it in messages).
-    scene : ``"preview"`` (:func:`pbrmodels.scenes.material_preview`) or a
+    scene : ``"preview"`` (:func:`pbrmodels.scenes.builtin.material_preview`) or a
         Mitsuba XML file.
     material : the id of the fitted material in a scene file.
     resolution : (width, height): the preview's (default :data:`RESOLUTION`),
@@ -925,7 +925,7 @@ def fit_image_space(model: str, start: dict | None, *, reference: dict | None = 
         reference, each beside the noise floor), the settings and timings;
         ``images`` the evaluation's renders and ΔE2000 maps.
     """
-    from pbrmodels import limits
+    from pbrmodels.base import limits
     from pbrmodels.fits.fitting import check_model
     from pbrmodels.fits.reference import activate
 

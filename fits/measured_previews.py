@@ -6,11 +6,11 @@ own bins (``--sample-set measured``), every RGL-EPFL file (``*.bsdf``) on
 the default set in the variant its file needs (RGB or spectral, its
 negative values and albedo > 1 treated as
 :func:`pbrmodels.fits.reference.treat_measurement` says). Then the material
-preview scene (:func:`pbrmodels.scenes.material_preview`) is rendered with
+preview scene (:func:`pbrmodels.scenes.builtin.material_preview`) is rendered with
 the measurement (the ``merl`` plugin, or Mitsuba's ``measured`` in the
 file's variant) and with every fitted model at the same resolution, spp and seed.
 Each fit's render is compared with the measured material's by CIEDE2000
-(:func:`pbrmodels.compare.delta_E_2000`, renders clipped to [0, 1] as the
+(:func:`pbrmodels.images.compare.delta_E_2000`, renders clipped to [0, 1] as the
 PNGs show them, as :mod:`pbrmodels.fits.verify` does).
 
 Layout of the output folder::
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: Models fitted to every measured material.
 MODELS = ("lambert", "phong", "blinnphong", "torrance_sparrow")
@@ -90,13 +90,13 @@ def measured_previews(folder, out_dir, *, models=MODELS, resolution=(320, 240), 
     """
     import warnings
 
-    from pbrmodels.compare import delta_E_2000, false_colour
-    from pbrmodels.exr import write_exr
+    from pbrmodels.images.compare import delta_E_2000, false_colour
+    from pbrmodels.images.exr import write_exr
     from pbrmodels.fits.fitting import FitWarning, fit
     from pbrmodels.fits.reference import activate, is_merl, rgl_header, sampling_variant
-    from pbrmodels.imaging import write_png
-    from pbrmodels.render import render_scene
-    from pbrmodels.scenes import material_preview
+    from pbrmodels.images.imaging import write_png
+    from pbrmodels.rendering.render import render_scene
+    from pbrmodels.scenes.builtin import material_preview
 
     files = measured_files(folder)
     out_dir = Path(out_dir)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrmodels.atomic import atomic_path
+from pbrmodels.base.atomic import atomic_path
 
 #: Incident angles (degrees) of the lobe plot's panels.
 LOBE_THETA_I = (0.0, 30.0, 55.0, 78.0)

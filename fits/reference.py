@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 from pbrmodels.fits import cache
 from pbrmodels.fits.directions import DirectionSet
 
@@ -68,9 +68,9 @@ WAVELENGTHS = tuple(float(w) for w in range(360, 831, 5))
 
 def parse_reference(text: str, option: str = "--reference") -> dict:
     """A reference from the CLI: inline JSON or ``@file.json``
-    (:func:`pbrmodels.jsonarg.parse_json_argument`, messages naming
+    (:func:`pbrmodels.base.jsonarg.parse_json_argument`, messages naming
     ``option``), then :func:`check_reference`."""
-    from pbrmodels.jsonarg import parse_json_argument
+    from pbrmodels.base.jsonarg import parse_json_argument
 
     return check_reference(parse_json_argument(text, option))
 
@@ -282,10 +282,10 @@ def load_bsdf(reference: dict, variant: str = DEFAULT_VARIANT):
 
 
 def _mitsuba_message(error: Exception) -> str:
-    """Mitsuba's parser error on one line (:func:`pbrmodels.render.mitsuba_message`:
+    """Mitsuba's parser error on one line (:func:`pbrmodels.rendering.render.mitsuba_message`:
     a plugin's own message without the flattened traceback, unreferenced
     properties listed by name), without the ``node 'root'`` prefix."""
-    from pbrmodels.render import mitsuba_message
+    from pbrmodels.rendering.render import mitsuba_message
 
     text = mitsuba_message(error)
     return text.removeprefix("node 'root': ")

@@ -45,7 +45,7 @@ import time
 from pathlib import Path
 
 from pbrmodels.datafiles import data_path
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 from pbrmodels.fits.fitting import FitWarning, check_model, fit_references
 from pbrmodels.fits.models import MODEL_NAMES
 from pbrmodels.fits.reference import check_reference
@@ -189,7 +189,7 @@ def material_name(reference: dict) -> str:
     return reference.get("material", "")
 
 
-#: References per task when a sweep runs on Dask (:mod:`pbrmodels.distributed`).
+#: References per task when a sweep runs on Dask (:mod:`pbrmodels.rendering.distributed`).
 CHUNK_REFERENCES = 8
 
 
@@ -209,14 +209,14 @@ def run_sweep(config: dict, folder, *, progress: bool = True, executor=None,
     """Fit every model to every reference of ``config``; write the table
     and plots into ``folder``. Returns the JSON table.
 
-    ``executor`` (:mod:`pbrmodels.distributed`) runs the fits on a Dask
+    ``executor`` (:mod:`pbrmodels.rendering.distributed`) runs the fits on a Dask
     cluster in tasks of ``chunk`` references (:func:`fit_chunk`), merged in
     the table's order; in-process (the default) each model is one batch. A
     fit does not depend on the other fits of its batch, so the table is the
     same either way (``seconds`` aside).
     """
     import pbrmodels
-    from pbrmodels.atomic import atomic_path, ensure_writable
+    from pbrmodels.base.atomic import atomic_path, ensure_writable
     from pbrmodels.fits.plots import plot_sweep
 
     config = check_config(dict(config))
@@ -283,7 +283,7 @@ def material_table(rows: list[dict]) -> tuple[list[str], list[str], dict]:
 def write_material_table(rows: list[dict], folder) -> list[str]:
     """``materials.csv`` (one row per material, one column per model) and
     ``error_by_material.png`` in ``folder``; returns their names."""
-    from pbrmodels.atomic import atomic_path
+    from pbrmodels.base.atomic import atomic_path
     from pbrmodels.fits.plots import plot_material_errors
 
     materials, models, errors = material_table(rows)

@@ -4,10 +4,10 @@ by CIEDE2000.
 
 Colour difference: both renders (linear sRGB, as Mitsuba's RGB variants
 produce them) are clipped to [0, 1] — the range the PNGs show at exposure
-0 — and compared per pixel with :func:`pbrmodels.compare.delta_E_2000`
+0 — and compared per pixel with :func:`pbrmodels.images.compare.delta_E_2000`
 (linear sRGB → CIE XYZ → CIELAB under D65 with colour-science, then
 CIEDE2000, Sharma, Wu, Dalal 2005); the heat map is
-:func:`pbrmodels.compare.false_colour` on a fixed 0 … 10 scale.
+:func:`pbrmodels.images.compare.false_colour` on a fixed 0 … 10 scale.
 """
 
 from __future__ import annotations
@@ -30,17 +30,17 @@ def verify(reference: dict, fitted: dict, folder, *, resolution=RESOLUTION, spp:
     e.g. a fit result's ``bsdf``), write ``reference.exr``, ``fit.exr`` and
     ``delta_e.png`` into ``folder``; return the statistics and file names.
 
-    Both renders use :func:`pbrmodels.scenes.material_preview` at the same
+    Both renders use :func:`pbrmodels.scenes.builtin.material_preview` at the same
     resolution, spp and seed; a measured file that needs a spectral variant
     (:func:`~pbrmodels.fits.reference.sampling_variant`) is rendered in it,
     the fit in ``variant``.
     """
-    from pbrmodels.compare import delta_E_2000, false_colour
-    from pbrmodels.exr import write_exr
+    from pbrmodels.images.compare import delta_E_2000, false_colour
+    from pbrmodels.images.exr import write_exr
     from pbrmodels.fits.reference import activate, sampling_variant
-    from pbrmodels.imaging import write_png
-    from pbrmodels.render import render_scene
-    from pbrmodels.scenes import material_preview
+    from pbrmodels.images.imaging import write_png
+    from pbrmodels.rendering.render import render_scene
+    from pbrmodels.scenes.builtin import material_preview
 
     folder = Path(folder)
     images = {}

@@ -40,7 +40,7 @@ Fitting [:mod:`pbrmodels.fits`]
     :func:`verify` (image-space check), :func:`fit_image_space` (fits by
     differentiable rendering), :class:`FitWarning`; the
     subpackage ``pbrmodels.fits`` has sweeps and plots.
-Scenes and rendering [:mod:`pbrmodels.scenes`, :mod:`pbrmodels.render`, :mod:`pbrmodels.preview`]
+Scenes and rendering [:mod:`pbrmodels.scenes.builtin`, :mod:`pbrmodels.rendering.render`, :mod:`pbrmodels.preview`]
     :func:`material_preview`, :data:`PREVIEW_MATERIALS`,
     :func:`render_scene`, :func:`render_converged` (passes until a target
     error, with the per-pixel standard error), :func:`load_scene`,
@@ -58,12 +58,12 @@ Measured materials [:mod:`pbrmodels.measured`]
     ``tabulate_bsdf`` (a MERL table of any Mitsuba BSDF) and the half/diff
     angles; fit a MERL file as the reference ``{"type": "merl",
     "filename": ...}``.
-Geometry [:mod:`pbrmodels.lowpoly`, :mod:`pbrmodels.normals`]
+Geometry [:mod:`pbrmodels.scenes.lowpoly`, :mod:`pbrmodels.scenes.normals`]
     :func:`uv_sphere`, :func:`vertex_normals`, :func:`to_mitsuba_mesh`.
-Comparing images [:mod:`pbrmodels.compare`]
+Comparing images [:mod:`pbrmodels.images.compare`]
     :func:`compare_images`, :class:`ImageDifference`, :func:`delta_E_2000`,
     :func:`rmse`, :func:`relative_mse`, :func:`false_colour`.
-Image I/O [:mod:`pbrmodels.exr`, :mod:`pbrmodels.imaging`]
+Image I/O [:mod:`pbrmodels.images.exr`, :mod:`pbrmodels.images.imaging`]
     :func:`read_exr`, :func:`write_exr`, :func:`read_image`,
     :func:`write_png`, :func:`linear_to_srgb`, :func:`srgb_to_linear`.
 Halftoning [:mod:`pbrmodels.halftone`]
@@ -81,7 +81,7 @@ import warnings as _warnings
 # colour-science warns at import when matplotlib (its optional plotting) is absent.
 _warnings.filterwarnings("ignore", message='"Matplotlib" related API features are not available')
 
-from pbrmodels.errors import UserError  # noqa: E402
+from pbrmodels.base.errors import UserError  # noqa: E402
 from pbrmodels.variant import LLVMVersionError, set_variant  # noqa: E402
 
 #: Public name → the module that defines it (imported on first access).
@@ -99,34 +99,34 @@ _LAZY = {
     "verify": "pbrmodels.fits.verify",
     "fit_image_space": "pbrmodels.fits.image_space",
     # scenes and rendering
-    "material_preview": "pbrmodels.scenes",
-    "PREVIEW_MATERIALS": "pbrmodels.scenes",
-    "render_scene": "pbrmodels.render",
-    "render_converged": "pbrmodels.render",
-    "load_scene": "pbrmodels.render",
+    "material_preview": "pbrmodels.scenes.builtin",
+    "PREVIEW_MATERIALS": "pbrmodels.scenes.builtin",
+    "render_scene": "pbrmodels.rendering.render",
+    "render_converged": "pbrmodels.rendering.render",
+    "load_scene": "pbrmodels.rendering.render",
     "render_previews": "pbrmodels.preview",
     # validation
     "validate": "pbrmodels.validation.runner",
     # the interactive explorer (Bokeh; in Jupyter)
     "explore": "pbrmodels.explore",
     # geometry
-    "uv_sphere": "pbrmodels.lowpoly",
-    "to_mitsuba_mesh": "pbrmodels.lowpoly",
-    "vertex_normals": "pbrmodels.normals",
+    "uv_sphere": "pbrmodels.scenes.lowpoly",
+    "to_mitsuba_mesh": "pbrmodels.scenes.lowpoly",
+    "vertex_normals": "pbrmodels.scenes.normals",
     # comparing images
-    "compare_images": "pbrmodels.compare",
-    "ImageDifference": "pbrmodels.compare",
-    "delta_E_2000": "pbrmodels.compare",
-    "rmse": "pbrmodels.compare",
-    "relative_mse": "pbrmodels.compare",
-    "false_colour": "pbrmodels.compare",
+    "compare_images": "pbrmodels.images.compare",
+    "ImageDifference": "pbrmodels.images.compare",
+    "delta_E_2000": "pbrmodels.images.compare",
+    "rmse": "pbrmodels.images.compare",
+    "relative_mse": "pbrmodels.images.compare",
+    "false_colour": "pbrmodels.images.compare",
     # image I/O
-    "read_exr": "pbrmodels.exr",
-    "write_exr": "pbrmodels.exr",
-    "read_image": "pbrmodels.imaging",
-    "write_png": "pbrmodels.imaging",
-    "linear_to_srgb": "pbrmodels.imaging",
-    "srgb_to_linear": "pbrmodels.imaging",
+    "read_exr": "pbrmodels.images.exr",
+    "write_exr": "pbrmodels.images.exr",
+    "read_image": "pbrmodels.images.imaging",
+    "write_png": "pbrmodels.images.imaging",
+    "linear_to_srgb": "pbrmodels.images.imaging",
+    "srgb_to_linear": "pbrmodels.images.imaging",
 }
 
 #: Modules that are part of the public API as a whole (``pbrmodels.halftone``

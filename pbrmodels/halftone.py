@@ -707,7 +707,7 @@ def halftone(image, method: str = "floyd-steinberg", *, linear: bool, levels: in
     numpy.ndarray
         float32, (H, W) (luminance) or (H, W, C) (channels), values
         k / (levels - 1) in the tone ``space``: write with
-        ``pbrmodels.imaging.write_png(path, out, linear=(space == "linear"))``.
+        ``pbrmodels.images.imaging.write_png(path, out, linear=(space == "linear"))``.
 
     Examples
     --------
@@ -929,10 +929,10 @@ def methods_sheet(tone, *, levels: int = 2, serpentine: bool = False, sigma: flo
     labelled with its eye-filtered MSE (computed on the whole image).
 
     Returns ``(sheet, results)``: an 8-bit (H, W, 3) sheet for
-    :func:`pbrmodels.imaging.write_png` and :func:`compare_methods`' list.
+    :func:`pbrmodels.images.imaging.write_png` and :func:`compare_methods`' list.
     ``space`` says how ``tone`` is encoded (see :func:`to_tone`).
     """
-    from pbrmodels.imaging import contact_sheet
+    from pbrmodels.images.imaging import contact_sheet
 
     tone = _check_image(tone)
     results = compare_methods(tone, levels=levels, serpentine=serpentine, sigma=sigma, seed=seed)

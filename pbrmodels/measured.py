@@ -59,7 +59,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: Bins of a MERL table: (θh, θd, φd).
 MERL_SHAPE = (90, 90, 180)
@@ -136,7 +136,7 @@ def read_merl(path: str | os.PathLike) -> MerlData:
 
     Raises
     ------
-    pbrmodels.errors.UserError
+    pbrmodels.base.errors.UserError
         One line naming the file and what is wrong: missing, a folder,
         unreadable, shorter or longer than a 90 × 90 × 180 table, a header
         other than ``90 90 180``, every value NaN, no valid bin.
@@ -194,7 +194,7 @@ def write_merl(path: str | os.PathLike, f: np.ndarray, valid: np.ndarray | None 
     pathlib.Path
         ``path``.
     """
-    from pbrmodels.atomic import atomic_path, ensure_writable
+    from pbrmodels.base.atomic import atomic_path, ensure_writable
 
     f = np.asarray(f, dtype=np.float64)
     if f.shape != (*MERL_SHAPE, 3):
@@ -580,7 +580,7 @@ def read_rgl_header(path: str | os.PathLike) -> RglHeader:
 
     Raises
     ------
-    pbrmodels.errors.UserError
+    pbrmodels.base.errors.UserError
         One line naming the file: missing, a folder, unreadable, not a tensor
         file, truncated (the field table or a field's data runs past the end
         of the file), or lacking a field that Mitsuba's ``measured`` plugin

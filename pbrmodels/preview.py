@@ -1,7 +1,7 @@
 """The material preview: every plugin beside its Mitsuba reference.
 
-:func:`render_previews` renders :data:`pbrmodels.scenes.PREVIEW_MATERIALS`
-in the :func:`~pbrmodels.scenes.material_preview` scene and writes, per
+:func:`render_previews` renders :data:`pbrmodels.scenes.builtin.PREVIEW_MATERIALS`
+in the :func:`~pbrmodels.scenes.builtin.material_preview` scene and writes, per
 material, a float32 EXR (with its parameters, variant, spp, seed and package
 versions in the header) and an sRGB PNG, plus one labelled contact sheet.
 """
@@ -13,13 +13,13 @@ import sys
 import time
 from pathlib import Path
 
-from pbrmodels.atomic import ensure_writable, transactional, write_text
-from pbrmodels.errors import UserError
-from pbrmodels.exr import write_exr
-from pbrmodels.imaging import contact_sheet, write_png
-from pbrmodels.progress import ProgressBar
-from pbrmodels.render import SceneRecipe, render_converged
-from pbrmodels.scenes import PREVIEW_MATERIALS, material_preview
+from pbrmodels.base.atomic import ensure_writable, transactional, write_text
+from pbrmodels.base.errors import UserError
+from pbrmodels.images.exr import write_exr
+from pbrmodels.images.imaging import contact_sheet, write_png
+from pbrmodels.base.progress import ProgressBar
+from pbrmodels.rendering.render import SceneRecipe, render_converged
+from pbrmodels.scenes.builtin import PREVIEW_MATERIALS, material_preview
 
 
 @transactional  # a failed or interrupted run leaves out_dir as it was
@@ -31,8 +31,8 @@ def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[in
 
     Returns ``{name: {"exr": path, "png": path, "metadata": {...}}}``. The
     output folder is checked for writability before anything is rendered.
-    ``executor`` (:mod:`pbrmodels.distributed`) runs the render passes, the
-    scene sent as a :class:`~pbrmodels.render.SceneRecipe`; in-process by default.
+    ``executor`` (:mod:`pbrmodels.rendering.distributed`) runs the render passes, the
+    scene sent as a :class:`~pbrmodels.rendering.render.SceneRecipe`; in-process by default.
     ``progress`` receives one line per material; when it is the report's
     bar (:func:`pbrmodels.report.progress_bar`), each material is one step
     of it and the passes of its render show in the bar's description.
@@ -73,7 +73,7 @@ def render_previews(out_dir: str | Path, *, spp: int = 128, resolution: tuple[in
 
 def preview_materials(materials: dict | None = None) -> dict:
     """The materials :func:`render_previews` renders: ``materials``, or
-    :data:`~pbrmodels.scenes.PREVIEW_MATERIALS` when it is ``None``."""
+    :data:`~pbrmodels.scenes.builtin.PREVIEW_MATERIALS` when it is ``None``."""
     return PREVIEW_MATERIALS if materials is None else materials
 
 

@@ -1,7 +1,7 @@
 """The report: every scene of the library, the material previews and the
 default fits, rendered and compared, on one HTML page (the main job).
 
-:func:`build_report` renders each manifest of :mod:`pbrmodels.scene_library`
+:func:`build_report` renders each manifest of :mod:`pbrmodels.scenes.library`
 at the chosen quality (every render as a float32 EXR with its metadata and an
 sRGB PNG), computes each comparison the manifests ask for (RMSE, relMSE,
 ΔE2000 mean and 95th percentile, a false-colour ΔE2000 map and the image
@@ -33,13 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pbrmodels.atomic import copy_file, ensure_writable, make_dirs, transactional, write_text
-from pbrmodels.compare import ImageDifference, compare_images, false_colour
-from pbrmodels.errors import UserError
-from pbrmodels.limits import check_render
-from pbrmodels.exr import write_exr
-from pbrmodels.imaging import write_png
-from pbrmodels.scene_library import (DATA_SCENES, QUALITIES, Comparison, Manifest, Render, discover, resolve,
+from pbrmodels.base.atomic import copy_file, ensure_writable, make_dirs, transactional, write_text
+from pbrmodels.images.compare import ImageDifference, compare_images, false_colour
+from pbrmodels.base.errors import UserError
+from pbrmodels.base.limits import check_render
+from pbrmodels.images.exr import write_exr
+from pbrmodels.images.imaging import write_png
+from pbrmodels.scenes.library import (DATA_SCENES, QUALITIES, Comparison, Manifest, Render, discover, resolve,
                                      scene_dirs)
 
 #: Material preview settings per quality (keyword arguments of render_previews).
@@ -108,7 +108,7 @@ def check_manifests(selected: list[Manifest], manifests: dict[str, Manifest], qu
     parameters, files), resolve their comparisons and check that the
     compared images have equal sizes. Returns {(manifest, label): (width, height)}."""
     import pbrmodels
-    from pbrmodels.render import load_integrator, load_scene
+    from pbrmodels.rendering.render import load_integrator, load_scene
 
     sizes = {}
     for manifest in selected:
@@ -121,7 +121,7 @@ def check_manifests(selected: list[Manifest], manifests: dict[str, Manifest], qu
             try:
                 scene = load_scene(render.scene, manifest.parameters_for(render, quality))
                 load_integrator(render.integrator)
-                spp = manifest.spp_for(render, quality)  # bounded with the film's size (pbrmodels.limits)
+                spp = manifest.spp_for(render, quality)  # bounded with the film's size (pbrmodels.base.limits)
                 check_render(*scene.sensors()[0].film().crop_size(), spp if spp is not None else 1)
             except UserError as error:
                 raise UserError(f"{where}: {error}") from None
@@ -151,10 +151,10 @@ def build_report(out_dir, *, quality: str = "preview", scenes: list[str] | None 
     keyword arguments of :func:`~pbrmodels.preview.render_previews`
     (``spp``, ``resolution``, ``materials``); ``progress`` receives one line
     per step (``None``: silent). Each scene render runs in passes
-    (:func:`pbrmodels.render.render_converged`) until the manifest's target
+    (:func:`pbrmodels.rendering.render.render_converged`) until the manifest's target
     error at this quality (``target_error`` replaces it for every render),
     its spp, ``max_spp`` or ``max_time`` seconds; ``executor`` (a
-    :mod:`pbrmodels.distributed` executor) runs the passes, in-process by default.
+    :mod:`pbrmodels.rendering.distributed` executor) runs the passes, in-process by default.
     ``measured`` (a folder of MERL and RGL-EPFL files) adds the measured materials beside
     their fitted models (:func:`pbrmodels.fits.measured_previews.measured_previews`;
     ``measured_options`` overrides its ``models``, ``resolution``, ``spp``).
@@ -290,9 +290,9 @@ def progress_bar(progress, renders: int, *, fits: bool = False, measured: bool =
 
     Returns
     -------
-    pbrmodels.progress.ProgressBar or None
+    pbrmodels.base.progress.ProgressBar or None
     """
-    from pbrmodels.progress import ProgressBar
+    from pbrmodels.base.progress import ProgressBar
 
     if progress is None:
         return None
@@ -305,7 +305,7 @@ def render_one(manifest: Manifest, render: Render, out_dir: Path, quality: str, 
     """Render one manifest entry to ``scenes/<manifest>/<label>.exr`` (with its
     standard-error layer) and ``.png``; ``limits`` may hold ``target_error``
     (replacing the manifest's), ``max_spp`` and ``max_time``."""
-    from pbrmodels.render import render_converged
+    from pbrmodels.rendering.render import render_converged
 
     import pbrmodels
 
@@ -331,7 +331,7 @@ def render_one(manifest: Manifest, render: Render, out_dir: Path, quality: str, 
 
 
 def error_text(meta: dict) -> str:
-    """The achieved error of a render (:mod:`pbrmodels.convergence`) and its target, in words."""
+    """The achieved error of a render (:mod:`pbrmodels.rendering.convergence`) and its target, in words."""
     error = meta.get("error")
     text = "error not estimated" if error is None else f"error {error:.2g}"
     if meta.get("target_error") is not None:
@@ -364,8 +364,8 @@ def halftone_section(previews: dict, out_dir: Path) -> dict:
     """Every halftoning method on the first material preview (2 levels,
     serpentine), as a sheet with each method's eye-filtered MSE."""
     from pbrmodels import halftone
-    from pbrmodels.exr import read_exr
-    from pbrmodels.imaging import write_png
+    from pbrmodels.images.exr import read_exr
+    from pbrmodels.images.imaging import write_png
 
     name, entry = next(iter(previews.items()))
     tone = halftone.to_tone(read_exr(entry["exr"])[0], linear=True)

@@ -308,7 +308,7 @@ def test09_render_gradient_matches_finite_differences(llvm, bsdf, key):
     central differences per pixel. The highlight's core darkens and its rim
     brightens as m grows: the pixel-wise pattern must agree (the image mean
     alone cancels and would mostly measure noise)."""
-    from pbrmodels.scenes import material_preview
+    from pbrmodels.scenes.builtin import material_preview
 
     scene_dict = material_preview(bsdf, (24, 18), sky_radiance=0.0, integrator={"type": "prb", "max_depth": 2})
     scene = mi.load_dict(scene_dict)

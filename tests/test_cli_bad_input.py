@@ -1,7 +1,7 @@
 """Every command fails cleanly on bad input (the README's "Bad input" promise).
 
 A table of bad inputs over every CLI command, run in-process through
-:func:`pbrmodels.cli.main`: each must exit with status 2, print exactly one
+:func:`pbrmodels.shell.cli.main`: each must exit with status 2, print exactly one
 line on standard error (no traceback), nothing on standard output, leave no
 file or folder behind, and not hang. Then hypothesis fuzzes the numeric
 options of ``render``, ``fit``, ``halftone`` and ``compare`` with the same
@@ -24,9 +24,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pbrmodels import cli
-from pbrmodels.exr import write_exr
-from pbrmodels.scene_library import DATA_SCENES
+from pbrmodels.shell import cli
+from pbrmodels.images.exr import write_exr
+from pbrmodels.scenes.library import DATA_SCENES
 
 #: A bad input fails while checking its input: seconds at most, even on a busy machine.
 HANG_LIMIT_S = 60.0
@@ -56,7 +56,7 @@ def files(tmp_path_factory) -> dict[str, str]:
         "plugin_error.xml": '<bsdf type="phong"><float name="n" value="-1"/></bsdf>',
         "huge_film.xml": film.format(w=100000, h=100000),
         "malformed.xml": "<shape type='sphere'>",
-        # integrator counts that multiply the work (pbrmodels.limits.INTEGRATOR_COUNTS), in the XML
+        # integrator counts that multiply the work (pbrmodels.base.limits.INTEGRATOR_COUNTS), in the XML
         "deep_path.xml": '<integrator type="path"><integer name="max_depth" value="1000000"/></integrator>',
         "deep_nested.xml": ('<default name="n" value="4"/><integrator type="aov"><string name="aovs" '
                             'value="dd:depth"/><integrator type="direct"><integer name="emitter_samples" '
@@ -128,7 +128,7 @@ def _table():
         ("render-unreferenced", ["render", "{unreferenced.xml}"], 'plugin "diffuse" has no parameter "foo"'),
         ("render-plugin-error", ["render", "{plugin_error.xml}"], "phong: parameter 'n' = -1.0 is outside"),
         ("render-malformed-xml", ["render", "{malformed.xml}"], "cannot load scene"),
-        # ---- render: integrator counts that multiply the work (pbrmodels.limits.INTEGRATOR_COUNTS)
+        # ---- render: integrator counts that multiply the work (pbrmodels.base.limits.INTEGRATOR_COUNTS)
         ("render-integrator-max-depth", ["render", "cornell_box", "--integrator", '{"type": "path", "max_depth": 1e9}'],
          "integrator 'path': max_depth must be an integer in [-1, 1024], got 1000000000"),
         ("render-integrator-max-depth-below", ["render", "cornell_box", "--integrator",
@@ -284,7 +284,7 @@ def _table():
     ]
 
 
-#: How each command takes a JSON object argument (pbrmodels.jsonarg): the argv
+#: How each command takes a JSON object argument (pbrmodels.base.jsonarg): the argv
 #: before it, the argv after it, and the name its messages use.
 JSON_ARGUMENTS = {
     "fit": (["fit", "phong", "--reference"], ["--out", "f.json"], "--reference"),
@@ -387,13 +387,13 @@ def test_json_argument_unreadable_file(command, files, tmp_path, capsys, monkeyp
     """A file the user may not read: one line naming the option (simulated, since root reads anything)."""
     import errno
 
-    import pbrmodels.jsonarg
+    import pbrmodels.base.jsonarg
 
     class Forbidden(type(Path())):
         def open(self, *args, **kwargs):
             raise PermissionError(errno.EACCES, "Permission denied", str(self))
 
-    monkeypatch.setattr(pbrmodels.jsonarg, "Path", Forbidden)
+    monkeypatch.setattr(pbrmodels.base.jsonarg, "Path", Forbidden)
     monkeypatch.chdir(tmp_path)
     before, after, what = JSON_ARGUMENTS[command]
     _, _, err = run_bad([*before, "@" + files["ok.png"], *after], capsys, tmp_path)
@@ -402,15 +402,15 @@ def test_json_argument_unreadable_file(command, files, tmp_path, capsys, monkeyp
 
 def test_json_argument_file_is_read_like_inline(tmp_path):
     """@file gives the dictionary the same text gives inline (a UTF-8 byte-order mark allowed)."""
-    from pbrmodels.jsonarg import parse_json_argument
+    from pbrmodels.base.jsonarg import parse_json_argument
 
     text = '{"type": "roughconductor", "alpha": 0.2, "material": "Cu"}'
     (tmp_path / "ref.json").write_bytes(b"\xef\xbb\xbf" + text.encode())
     assert parse_json_argument("@" + str(tmp_path / "ref.json"), "--reference") == json.loads(text)
     assert parse_json_argument(text, "--reference") == json.loads(text)
     # what the callers do after parsing is theirs: render's --integrator, validate's BSDF, fit's reference
-    from pbrmodels.commands.render import parse_integrator
-    from pbrmodels.commands.validate import parse_bsdf
+    from pbrmodels.shell.commands.render import parse_integrator
+    from pbrmodels.shell.commands.validate import parse_bsdf
     from pbrmodels.fits.reference import parse_reference
 
     (tmp_path / "path.json").write_text('{"type": "path", "max_depth": 3}')
@@ -515,7 +515,7 @@ def test_fuzz_compare_numbers(max_de, files, tmp_path_factory, capsys):
 # ---------------------------------------------------------------- what only a real process shows
 
 def _pbrmodels(*args, cwd) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "pbrmodels.cli", *map(str, args)], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "pbrmodels.shell.cli", *map(str, args)], cwd=cwd,
                           capture_output=True, text=True, timeout=120,
                           env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
@@ -529,7 +529,7 @@ def test_process_truncated_exr_keeps_openexr_quiet(files, tmp_path):
 
 def test_process_internal_error_shows_its_traceback(tmp_path):
     """A bug (not a user's mistake) is not hidden: traceback and exit 1."""
-    script = ("import sys, pbrmodels.cli as c, pbrmodels.commands.compare as m\n"
+    script = ("import sys, pbrmodels.shell.cli as c, pbrmodels.shell.commands.compare as m\n"
               "def boom(args): raise ZeroDivisionError('a bug')\n"
               "m.run = boom\nsys.exit(c.main(sys.argv[1:]))\n")
     done = subprocess.run([sys.executable, "-c", script, "compare", "a", "b"], cwd=tmp_path,

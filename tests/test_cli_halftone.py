@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pbrmodels.cli import main
-from pbrmodels.exr import write_exr
-from pbrmodels.imaging import write_png
+from pbrmodels.shell.cli import main
+from pbrmodels.images.exr import write_exr
+from pbrmodels.images.imaging import write_png
 
 
 @pytest.fixture

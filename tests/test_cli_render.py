@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pbrmodels import cli
-from pbrmodels.exr import read_exr
-from pbrmodels.scene_library import DATA_SCENES, find_manifest
+from pbrmodels.shell import cli
+from pbrmodels.images.exr import read_exr
+from pbrmodels.scenes.library import DATA_SCENES, find_manifest
 
 CORNELL = str(DATA_SCENES / "cornell_box.xml")
 
@@ -77,8 +77,8 @@ def test05_integrator_as_json(tmp_path, capsys):
 
 
 def test06_progress_on_long_renders(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr("pbrmodels.render.PASS_SAMPLES", 64)
-    monkeypatch.setattr("pbrmodels.progress.ProgressBar.quiet_seconds", 0.0)
+    monkeypatch.setattr("pbrmodels.rendering.render.PASS_SAMPLES", 64)
+    monkeypatch.setattr("pbrmodels.base.progress.ProgressBar.quiet_seconds", 0.0)
     code, _, err = run(capsys, CORNELL, "--integrator", "ao", "--spp", 4, "-D", "resx=8", "-D", "resy=8",
                        "--out", tmp_path / "p.exr")
     assert code == 0 and "pass 4/4" in err and "[####" in err
@@ -129,7 +129,7 @@ def test08_interrupted_render_leaves_nothing(tmp_path, capsys, monkeypatch):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("pbrmodels.render.render_converged", interrupted)
+    monkeypatch.setattr("pbrmodels.rendering.render.render_converged", interrupted)
     code, _, err = run(capsys, "cornell_box", "--out", tmp_path / "x.exr")
     assert code == 130 and "interrupted" in err
     assert [p for p in tmp_path.rglob("*") if p.is_file()] == []

@@ -1,4 +1,4 @@
-"""Image comparison (pbrmodels.compare), EXR round trips and ``pbrmodels compare``.
+"""Image comparison (pbrmodels.images.compare), EXR round trips and ``pbrmodels compare``.
 
 One test class per function, as colour-science does: published values,
 n-dimensional input, NaN handling; then the files and the command.
@@ -13,11 +13,11 @@ import numpy as np
 import OpenEXR
 import pytest
 
-from pbrmodels import cli
-from pbrmodels.compare import (ImageDifference, compare_files, compare_images, delta_E_2000, false_colour,
+from pbrmodels.shell import cli
+from pbrmodels.images.compare import (ImageDifference, compare_files, compare_images, delta_E_2000, false_colour,
                                linear_srgb_to_Lab, nice_ceiling, relative_mse, rmse, viridis)
-from pbrmodels.errors import UserError
-from pbrmodels.exr import read_exr, write_exr
+from pbrmodels.base.errors import UserError
+from pbrmodels.images.exr import read_exr, write_exr
 
 
 class TestLinearSrgbToLab:
@@ -205,7 +205,7 @@ def test_exr_written_by_openexr_round_trips(tmp_path):
 # ---------------------------------------------------------------- files and the command
 
 def test_compare_files_png_and_exr(tmp_path):
-    from pbrmodels.imaging import write_png
+    from pbrmodels.images.imaging import write_png
 
     image = np.random.default_rng(5).uniform(0, 1, (8, 8, 3)).astype(np.float32)
     write_exr(tmp_path / "a.exr", image)

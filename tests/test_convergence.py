@@ -1,4 +1,4 @@
-"""Renders in passes (pbrmodels.convergence, render_converged): the pass plan,
+"""Renders in passes (pbrmodels.rendering.convergence, render_converged): the pass plan,
 the sums, the error estimate against a known answer, the three stopping
 rules, the EXR layers and header, compare against the noise, the report's
 per-scene targets, and the options' one-line errors."""
@@ -11,14 +11,15 @@ import math
 import numpy as np
 import pytest
 
-from pbrmodels import cli, limits
-from pbrmodels.compare import compare_files
-from pbrmodels.convergence import (PassPlan, PassSums, StoppingRule, noise_test, pass_seed, pass_spp_for,
+from pbrmodels.shell import cli
+from pbrmodels.base import limits
+from pbrmodels.images.compare import compare_files
+from pbrmodels.rendering.convergence import (PassPlan, PassSums, StoppingRule, noise_test, pass_seed, pass_spp_for,
                                    relative_error)
-from pbrmodels.errors import UserError
-from pbrmodels.exr import read_exr
-from pbrmodels.render import render_converged
-from pbrmodels.scene_library import DATA_SCENES
+from pbrmodels.base.errors import UserError
+from pbrmodels.images.exr import read_exr
+from pbrmodels.rendering.render import render_converged
+from pbrmodels.scenes.library import DATA_SCENES
 
 WHITEOUT = DATA_SCENES / "whiteout.xml"
 CORNELL = DATA_SCENES / "cornell_box.xml"
@@ -178,7 +179,7 @@ def test07_exr_carries_the_error_and_compare_uses_it(llvm, tmp_path, capsys):
 
 def test08_report_uses_the_manifests_target_errors(llvm, tmp_path):
     from pbrmodels.report import build_report
-    from pbrmodels.scene_library import discover
+    from pbrmodels.scenes.library import discover
 
     folder = tmp_path / "scenes"
     folder.mkdir()
@@ -223,9 +224,9 @@ def test09_bad_options_fail_in_one_line(tmp_path, capsys, monkeypatch, argv, mes
     assert list(tmp_path.iterdir()) == []
 
 
-# ---------------------------------------------------------------- test10: the bounds (pbrmodels.limits)
+# ---------------------------------------------------------------- test10: the bounds (pbrmodels.base.limits)
 #
-# target_error, max_spp and max_time are checked by pbrmodels.limits for the
+# target_error, max_spp and max_time are checked by pbrmodels.base.limits for the
 # CLI and for render_converged alike. Unlike limits.spp (which reads "4" and
 # 4.0 as 4, for command-line text), they take Python or NumPy numbers only, and
 # max_spp takes integers only: a float sample count is refused, not rounded.
@@ -300,7 +301,7 @@ def test10_render_converged_checks_its_arguments_first(call, message):
 
 
 def test10_render_scene_refuses_a_float_spp():
-    from pbrmodels.render import render_scene
+    from pbrmodels.rendering.render import render_scene
 
     with pytest.raises(UserError, match="^spp must be a positive integer, got 4.0$"):
         render_scene("no/such/scene.xml", spp=4.0)

@@ -1,4 +1,4 @@
-"""Distribution on Dask (pbrmodels.distributed): one LocalCluster of two
+"""Distribution on Dask (pbrmodels.rendering.distributed): one LocalCluster of two
 worker processes × two Dr.Jit threads for the whole session; a distributed render
 equals the in-process one pixel for pixel, a sweep's table is the same,
 a worker killed mid-run costs only its tasks, scene files reach the workers
@@ -14,13 +14,13 @@ import signal
 import numpy as np
 import pytest
 
-from pbrmodels import cli
-from pbrmodels.distributed import CONNECT_TIMEOUT, DaskExecutor, InProcess, executor
-from pbrmodels.errors import UserError
-from pbrmodels.exr import read_exr
-from pbrmodels.render import render_converged
-from pbrmodels.scene_files import scene_files
-from pbrmodels.scene_library import DATA_SCENES
+from pbrmodels.shell import cli
+from pbrmodels.rendering.distributed import CONNECT_TIMEOUT, DaskExecutor, InProcess, executor
+from pbrmodels.base.errors import UserError
+from pbrmodels.images.exr import read_exr
+from pbrmodels.rendering.render import render_converged
+from pbrmodels.scenes.files import scene_files
+from pbrmodels.scenes.library import DATA_SCENES
 
 CORNELL = DATA_SCENES / "cornell_box.xml"
 TERRAIN = DATA_SCENES / "multiple_lights.xml"   # references terrain.ply
@@ -221,7 +221,7 @@ def test07_killed_worker_costs_only_its_tasks(llvm, cluster):
 
 def test08_material_previews_as_recipes(llvm, cluster, tmp_path):
     from pbrmodels import preview
-    from pbrmodels.scenes import PREVIEW_MATERIALS
+    from pbrmodels.scenes.builtin import PREVIEW_MATERIALS
 
     small = {"phong": PREVIEW_MATERIALS["phong"]}
     kw = {"spp": 8, "resolution": (16, 12), "materials": small, "progress": None}

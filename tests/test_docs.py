@@ -149,6 +149,6 @@ def test06_every_library_module_has_a_page(site):
     """Modules no hand-written page lists land on api/more.html, so none is left out."""
     _, html = site
     text = "".join(p.read_text(encoding="utf-8") for p in (html / "api").glob("*.html"))
-    for name in ("pbrmodels.validation.runner", "pbrmodels.convergence", "pbrmodels.fits.image_space",
+    for name in ("pbrmodels.validation.runner", "pbrmodels.rendering.convergence", "pbrmodels.fits.image_space",
                  "pbrmodels.plugins.bsdfs.merl", "pbrmodels.measured"):
         assert f'id="module-{name}"' in text, name

@@ -12,7 +12,7 @@ import shlex
 import numpy as np
 import pytest
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 from pbrmodels.explore import model as models
 from pbrmodels.explore import references, views
 
@@ -180,7 +180,7 @@ class TestExplorer:
         assert explorer.values == before
 
     def test_copy_text_is_a_command_the_cli_parses(self, explorer):
-        from pbrmodels.cli import build_parser
+        from pbrmodels.shell.cli import build_parser
 
         text = explorer.copy_text()
         command = text.splitlines()[1]
@@ -385,7 +385,7 @@ def test_port_in_use_is_one_line(tmp_path, capsys, monkeypatch):
     """A port someone listens on: exit 2, one line naming it, before anything is served or written."""
     import socket
 
-    from pbrmodels import cli
+    from pbrmodels.shell import cli
 
     monkeypatch.chdir(tmp_path)
     with socket.socket() as busy:
@@ -406,7 +406,7 @@ def test_host_opens_wider_with_a_warning(tmp_path):
     import sys
     import time
 
-    process = subprocess.Popen([sys.executable, "-m", "pbrmodels.cli", "explore", "--no-browser", "--host", "0.0.0.0",
+    process = subprocess.Popen([sys.executable, "-m", "pbrmodels.shell.cli", "explore", "--no-browser", "--host", "0.0.0.0",
                                 "--port", "0", "--url-file", "url"], cwd=tmp_path, text=True,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:

@@ -37,7 +37,7 @@ def server(tmp_path_factory):
     folder = tmp_path_factory.mktemp("explore")
     url_file = folder / "url"
     process = subprocess.Popen(
-        [sys.executable, "-m", "pbrmodels.cli", "explore", "--no-browser", "--port", "0", "--url-file",
+        [sys.executable, "-m", "pbrmodels.shell.cli", "explore", "--no-browser", "--port", "0", "--url-file",
          str(url_file), "--model", "blinnphong", "--reference", json.dumps(REFERENCE)],
         cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"})
@@ -107,7 +107,7 @@ def test_preview_frame_arrives(page):
 
 
 def test_fit_lands_on_the_cli_result(page, server, tmp_path):
-    cli = subprocess.run([sys.executable, "-m", "pbrmodels.cli", "fit", "blinnphong", "--reference",
+    cli = subprocess.run([sys.executable, "-m", "pbrmodels.shell.cli", "fit", "blinnphong", "--reference",
                           json.dumps(REFERENCE), "--out", str(tmp_path / "fit.json")],
                          capture_output=True, text=True, timeout=600)
     assert cli.returncode == 0, cli.stderr

@@ -20,7 +20,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from pbrmodels.exr import read_exr, write_exr
+from pbrmodels.images.exr import read_exr, write_exr
 
 #: Seconds a path may take on a loaded 2-core machine (each takes 5-20 s); a hang ends there.
 TIMEOUT = 300
@@ -74,7 +74,7 @@ def run(argv: list[str], cwd) -> subprocess.CompletedProcess:
 
 
 def cli(*args) -> list[str]:
-    return ["-m", "pbrmodels.cli", *map(str, args)]
+    return ["-m", "pbrmodels.shell.cli", *map(str, args)]
 
 
 def lit(image: np.ndarray) -> bool:
@@ -111,7 +111,7 @@ def test03_report_renders_a_manifest_of_the_scene(exr_scene, tmp_path):
     script = textwrap.dedent(f"""
         from pathlib import Path
         from pbrmodels.report import check_manifests, render_one
-        from pbrmodels.scene_library import load_manifest
+        from pbrmodels.scenes.library import load_manifest
         m = load_manifest({str(manifest)!r})
         check_manifests([m], {{m.name: m}}, "preview")
         render_one(m, m.renders[0], Path({str(tmp_path)!r}), "preview", 0, None)
@@ -148,7 +148,7 @@ def test06_library_load_on_a_one_thread_pool(exr_scene, tmp_path):
     script = textwrap.dedent(f"""
         import drjit as dr
         import pbrmodels
-        from pbrmodels.render import load_scene
+        from pbrmodels.rendering.render import load_scene
         pbrmodels.set_variant("llvm_ad_rgb")
         dr.set_thread_count(1)
         load_scene({str(exr_scene)!r})

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 ALPHAS = (0.08, 0.15, 0.3)
 

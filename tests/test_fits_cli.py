@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pytest
 
-from pbrmodels.cli import main
+from pbrmodels.shell.cli import main
 
 PLASTIC = {"type": "roughplastic", "distribution": "beckmann", "alpha": 0.1,
            "diffuse_reflectance": {"type": "rgb", "value": [0.35, 0.12, 0.08]}}

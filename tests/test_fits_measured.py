@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from pbrmodels import measured
-from pbrmodels.cli import main
+from pbrmodels.shell.cli import main
 from pbrmodels.fits.directions import measured_directions
 from pbrmodels.fits.reference import (WAVELENGTHS, eval_bsdf, load_bsdf, sample_reference, sampling_variant,
                                       spectra_to_linear_srgb)
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 from helpers import MERL_CONDUCTOR as CU
 from helpers import MERL_PLASTIC as PLASTIC

@@ -15,8 +15,8 @@ import json
 import numpy as np
 import pytest
 
-from pbrmodels.cli import main
-from pbrmodels.errors import UserError
+from pbrmodels.shell.cli import main
+from pbrmodels.base.errors import UserError
 from pbrmodels.fits import image_space as isp
 
 #: The rough copper of the cache test.
@@ -105,7 +105,7 @@ class TestParts:
             assert tuple(scaled.sensors()[0].film().crop_size()) == (16, 12)
 
     def test05_loss_and_figures(self):
-        from pbrmodels.compare import linear_srgb_to_Lab
+        from pbrmodels.images.compare import linear_srgb_to_Lab
 
         target = np.full((4, 5, 3), 0.5, np.float32)
         image = target + 0.1
@@ -120,7 +120,7 @@ class TestParts:
         assert isp.image_loss(target + 5.0, target + 1.0, "lab") == 0.0  # both clip to white
 
     def test06_lab_matches_colour_science(self):
-        from pbrmodels.compare import linear_srgb_to_Lab
+        from pbrmodels.images.compare import linear_srgb_to_Lab
 
         rng = np.random.default_rng(3)
         rgb = np.concatenate([rng.uniform(0, 1, (500, 3)) ** 4, [[0, 0, 0], [1, 1, 1], [1e-4, 0, 0.5]]])
@@ -335,7 +335,7 @@ def test05_cli_fits_a_scene_material_to_an_image(llvm, tmp_path, capsys):
     is scaled by --resolution (32×24 → 16×12), the target image being that size."""
     import mitsuba as mi
 
-    from pbrmodels.exr import write_exr
+    from pbrmodels.images.exr import write_exr
 
     (tmp_path / "truth").mkdir()
     truth = isp.load_xml_scene(write_scene(tmp_path / "truth", n=80.0), "mat", resolution=(16, 12))
@@ -367,7 +367,7 @@ def test05_cli_fits_a_scene_material_to_an_image(llvm, tmp_path, capsys):
     ("target-error-without-reference", "--target-error sets how far the reference render converges"),
 ])
 def test06_bad_input_one_line_nothing_written(llvm, case, words, tmp_path, capsys):
-    from pbrmodels.exr import write_exr
+    from pbrmodels.images.exr import write_exr
 
     scene = write_scene(tmp_path)
     image = np.full((24, 32, 3), 0.1, np.float32)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from pbrmodels.scene_library import DATA_SCENES
+from pbrmodels.scenes.library import DATA_SCENES
 
 CORNELL = DATA_SCENES / "cornell_box.xml"
 
@@ -110,7 +110,7 @@ def test_signal_stops_at_once_and_leaves_nothing(argv, moment, signum, before, t
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_text(text)
     state = _snapshot(tmp_path)
-    process = subprocess.Popen([sys.executable, "-m", "pbrmodels.cli", *argv], cwd=tmp_path, text=True,
+    process = subprocess.Popen([sys.executable, "-m", "pbrmodels.shell.cli", *argv], cwd=tmp_path, text=True,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                env=environment)
     try:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pbrmodels.atomic import atomic_path, ensure_writable
-from pbrmodels.errors import UserError
-from pbrmodels.exr import read_exr, write_exr
-from pbrmodels.imaging import contact_sheet, linear_to_srgb, read_image, srgb_to_linear, write_png
+from pbrmodels.base.atomic import atomic_path, ensure_writable
+from pbrmodels.base.errors import UserError
+from pbrmodels.images.exr import read_exr, write_exr
+from pbrmodels.images.imaging import contact_sheet, linear_to_srgb, read_image, srgb_to_linear, write_png
 
 
 def test_exr_round_trip_with_layers_and_metadata(tmp_path):

@@ -24,12 +24,12 @@ ROOT = Path(__file__).resolve().parent.parent
 SOURCES = {"pbrmodels": "pbrmodels", "plugins": "pbrmodels.plugins", "fits": "pbrmodels.fits"}
 #: the rooms, lowest first, and the modules in each
 ROOMS = [
-    ("base", ["pbrmodels.errors", "pbrmodels.atomic", "pbrmodels.limits", "pbrmodels.jsonarg", "pbrmodels.progress"]),
-    ("scenes", ["pbrmodels.scenes", "pbrmodels.scene_library", "pbrmodels.scene_files", "pbrmodels.media",
-                "pbrmodels.lowpoly", "pbrmodels.normals"]),
-    ("rendering", ["pbrmodels.render", "pbrmodels.convergence", "pbrmodels.distributed"]),
-    ("images", ["pbrmodels.exr", "pbrmodels.imaging", "pbrmodels.compare"]),
-    ("shell", ["pbrmodels.cli", "pbrmodels.commands"]),
+    ("base", ["pbrmodels.base.errors", "pbrmodels.base.atomic", "pbrmodels.base.limits", "pbrmodels.base.jsonarg", "pbrmodels.base.progress"]),
+    ("scenes", ["pbrmodels.scenes.builtin", "pbrmodels.scenes.library", "pbrmodels.scenes.files", "pbrmodels.scenes.media",
+                "pbrmodels.scenes.lowpoly", "pbrmodels.scenes.normals"]),
+    ("rendering", ["pbrmodels.rendering.render", "pbrmodels.rendering.convergence", "pbrmodels.rendering.distributed"]),
+    ("images", ["pbrmodels.images.exr", "pbrmodels.images.imaging", "pbrmodels.images.compare"]),
+    ("shell", ["pbrmodels.shell.cli", "pbrmodels.shell.commands"]),
 ]
 RANK = {room: rank for rank, (room, _) in enumerate(ROOMS)}
 
@@ -160,8 +160,8 @@ def test04_the_check_can_fail(tmp_path, monkeypatch):
     fake.write_text(f"def f():\n    import {render}\n", encoding="utf-8")
     below = tmp_path / "below.py"
     below.write_text(f"from {cli} import main\n", encoding="utf-8")
-    monkeypatch.setitem(MODULES, "pbrmodels.scenes.fake_room_test", fake)
+    monkeypatch.setitem(MODULES, "pbrmodels.scenes.builtin.fake_room_test", fake)
     monkeypatch.setitem(MODULES, "pbrmodels.fake_below_test", below)
     wrong = upward_imports()
-    assert any(w.startswith("pbrmodels.scenes.fake_room_test:2 (scenes)") for w in wrong), wrong
+    assert any(w.startswith("pbrmodels.scenes.builtin.fake_room_test:2 (scenes)") for w in wrong), wrong
     assert any(w.startswith("pbrmodels.fake_below_test:1 imports the shell") for w in wrong), wrong

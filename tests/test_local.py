@@ -11,8 +11,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from pbrmodels.lowpoly import to_mitsuba_mesh, uv_sphere
-from pbrmodels.normals import vertex_normals
+from pbrmodels.scenes.lowpoly import to_mitsuba_mesh, uv_sphere
+from pbrmodels.scenes.normals import vertex_normals
 
 EYE = np.array([0.3, 2.5, 4.0])
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from pbrmodels import measured
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 from pbrmodels.measured import MERL_SCALE, MERL_SHAPE
 
 from helpers import MERL_CONDUCTOR as CONDUCTOR
@@ -416,7 +416,8 @@ def test06_preview_render_matches_the_analytic_one(llvm, merl_files, name):
     (64×48, 64 spp, the same seed; two analytic renders with different seeds differ by ~1.6)."""
     import mitsuba as mi
 
-    from pbrmodels import compare, scenes
+    from pbrmodels.images import compare
+    from pbrmodels.scenes import builtin as scenes
 
     path, _, analytic = merl_files[name]
     images = [np.asarray(mi.render(mi.load_dict(scenes.material_preview(b, (64, 48))), spp=64, seed=0))
@@ -515,7 +516,7 @@ SCENE_XML = """<scene version="3.0.0">
 
 def test08_cli_render_names_a_bad_merl_file(tmp_path, capsys):
     """``pbrmodels render`` of a scene whose merl file is truncated: one line, exit 2, no output."""
-    from pbrmodels import cli
+    from pbrmodels.shell import cli
 
     _write_raw(tmp_path / "m.binary", cut=8)
     scene = tmp_path / "scene.xml"

@@ -1,4 +1,4 @@
-"""Per-vertex normals (pbrmodels.normals) and the low-polygon meshes (pbrmodels.lowpoly)."""
+"""Per-vertex normals (pbrmodels.scenes.normals) and the low-polygon meshes (pbrmodels.scenes.lowpoly)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pbrmodels.lowpoly import LOWPOLY_SPHERES, uv_sphere, write_lowpoly_spheres, write_ply
-from pbrmodels.normals import corner_angles, face_normals, vertex_normals
+from pbrmodels.scenes.lowpoly import LOWPOLY_SPHERES, uv_sphere, write_lowpoly_spheres, write_ply
+from pbrmodels.scenes.normals import corner_angles, face_normals, vertex_normals
 
 MESHES = Path(__file__).resolve().parents[1] / "data" / "scenes" / "meshes"
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import pbrmodels.preview as preview
-from pbrmodels.errors import UserError
-from pbrmodels.exr import read_exr
-from pbrmodels.scenes import PREVIEW_MATERIALS
+from pbrmodels.base.errors import UserError
+from pbrmodels.images.exr import read_exr
+from pbrmodels.scenes.builtin import PREVIEW_MATERIALS
 
 SMALL = {k: PREVIEW_MATERIALS[k] for k in ("torrance_sparrow", "roughconductor")}
 
@@ -70,7 +70,7 @@ def test_interrupted_write_leaves_no_partial_exr(tmp_path, monkeypatch):
 
 
 def test_cli_render_main_job_options(tmp_path, capsys):
-    from pbrmodels.cli import main
+    from pbrmodels.shell.cli import main
 
     assert main(["render", "--out", str(tmp_path), "--spp", "0"]) == 2
     assert "--spp must be a positive integer" in capsys.readouterr().err

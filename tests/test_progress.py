@@ -1,4 +1,4 @@
-"""The progress bar (pbrmodels.progress): a message printed while a bar is
+"""The progress bar (pbrmodels.base.progress): a message printed while a bar is
 drawn on a terminal starts on a line of its own."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import io
 import sys
 
-from pbrmodels import cli
-from pbrmodels.progress import ProgressBar, end_line
+from pbrmodels.shell import cli
+from pbrmodels.base.progress import ProgressBar, end_line
 
 
 class Terminal(io.StringIO):

@@ -57,7 +57,7 @@ def corpus_folders(tmp_path_factory, request):
 @pytest.fixture(scope="module")
 def dask_scheduler():
     """The cluster ``--workers 2`` makes (2 processes, their share of the cores), once for the module."""
-    from pbrmodels.distributed import DaskExecutor
+    from pbrmodels.rendering.distributed import DaskExecutor
 
     ex = DaskExecutor.local(2)
     yield ex.client.scheduler.address
@@ -147,7 +147,7 @@ def record(record_property, request):
 
 def plan_sizes(meta: dict) -> list:
     """The spp of each pass a render drew: its ``pass_sizes`` (structured samplers), else equal passes
-    of ``pass_spp`` with the last one trimmed (:class:`pbrmodels.convergence.PassPlan`)."""
+    of ``pass_spp`` with the last one trimmed (:class:`pbrmodels.rendering.convergence.PassPlan`)."""
     if "pass_sizes" in meta:
         return list(meta["pass_sizes"])
     n, size = meta["passes"], meta["pass_spp"]
@@ -158,7 +158,7 @@ def plain_merge(reference, sizes: list, seed: int) -> np.ndarray:
     """Σ n_k mi.render(spp=n_k, seed=pass_seed(seed, k)) / Σ n_k, in float64 and pass order, as float32."""
     import mitsuba as mi
 
-    from pbrmodels.convergence import pass_seed
+    from pbrmodels.rendering.convergence import pass_seed
 
     total = sum(n * np.array(mi.render(reference.scene, spp=n, seed=pass_seed(seed, k)), np.float64)
                 for k, n in enumerate(sizes))

@@ -12,13 +12,13 @@ from pathlib import Path
 
 import pytest
 
-from pbrmodels import cli
-from pbrmodels.errors import UserError
-from pbrmodels.exr import read_exr
+from pbrmodels.shell import cli
+from pbrmodels.base.errors import UserError
+from pbrmodels.images.exr import read_exr
 from pbrmodels.report import build_report
-from pbrmodels import scene_library
-from pbrmodels.scene_library import DATA_SCENES, discover
-from pbrmodels.scenes import PREVIEW_MATERIALS
+from pbrmodels.scenes import library as scene_library
+from pbrmodels.scenes.library import DATA_SCENES, discover
+from pbrmodels.scenes.builtin import PREVIEW_MATERIALS
 
 CORNELL = str(DATA_SCENES / "cornell_box.xml")
 TINY = {"preview": {"resx": 16, "resy": 16}, "final": {"resx": 24, "resy": 24}}
@@ -73,7 +73,7 @@ def tiny_report(tmp_path_factory):
     out = root / "out"
     log = io.StringIO()
     with pytest.MonkeyPatch.context() as patch:  # a render's own bar (there should be none) would show at once
-        patch.setattr("pbrmodels.progress.ProgressBar.quiet_seconds", 0.0)
+        patch.setattr("pbrmodels.base.progress.ProgressBar.quiet_seconds", 0.0)
         index = build_report(out, quality="preview", manifests=manifests, fits=False, progress=log,
                              preview_options={"spp": 1, "resolution": (16, 12),
                                               "materials": {"phong": PREVIEW_MATERIALS["phong"],

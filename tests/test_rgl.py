@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 from pbrmodels import measured
-from pbrmodels.cli import main
-from pbrmodels.errors import UserError
+from pbrmodels.shell.cli import main
+from pbrmodels.base.errors import UserError
 from pbrmodels.fits import reference as ref
 from pbrmodels.fits.directions import default_directions
 

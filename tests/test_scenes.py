@@ -19,10 +19,10 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from pbrmodels.errors import UserError
-from pbrmodels.render import load_scene, render_scene
+from pbrmodels.base.errors import UserError
+from pbrmodels.rendering.render import load_scene, render_scene
 from pbrmodels.report import check_manifests
-from pbrmodels.scene_library import DATA_SCENES, discover, find_manifest, load_manifest, resolve
+from pbrmodels.scenes.library import DATA_SCENES, discover, find_manifest, load_manifest, resolve
 
 OURS = ["cornell_box", "multiple_lights", "whiteout", "whiteout_lamp"]
 
@@ -123,7 +123,7 @@ def test05_same_seed_same_pixels(variant, monkeypatch):
     c, _ = render_scene(scene, spp=spp, seed=6)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     # Split into passes (progress shown): still reproducible, and a different estimate than one pass.
-    monkeypatch.setattr("pbrmodels.render.PASS_SAMPLES", 64)
+    monkeypatch.setattr("pbrmodels.rendering.render.PASS_SAMPLES", 64)
     d, meta_d = render_scene(scene, spp=spp, seed=5, progress=io.StringIO())
     e, _ = render_scene(scene, spp=spp, seed=5, progress=io.StringIO())
     assert meta_d["passes"] > 1 and np.array_equal(d, e) and not np.array_equal(a, d)
@@ -218,7 +218,7 @@ import hashlib, sys
 import mitsuba as mi, numpy as np
 import pbrmodels
 pbrmodels.set_variant("llvm_ad_rgb")
-from pbrmodels.render import load_scene
+from pbrmodels.rendering.render import load_scene
 scene = load_scene(sys.argv[1])
 normals = np.array(mi.traverse(scene)["grid.vertex_normals"])
 image = np.array(mi.render(scene, spp=2, seed=1))
@@ -233,7 +233,7 @@ def test09_computed_vertex_normals_are_the_same_in_every_process(llvm, tmp_path)
     import subprocess
     import sys
 
-    from pbrmodels.normals import vertex_normals
+    from pbrmodels.scenes.normals import vertex_normals
 
     n = 400
     x, z = np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n))

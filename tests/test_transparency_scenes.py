@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from pbrmodels import media
-from pbrmodels.scene_library import DATA_SCENES, load_manifest
+from pbrmodels.scenes import media
+from pbrmodels.scenes.library import DATA_SCENES, load_manifest
 
 GLASS = ["glass_dielectric", "glass_thin", "glass_kt"]
 TRANSLUCENCY = ["translucency_marble", "translucency_skimmilk", "translucency_ketchup", "translucency_skin1",

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pbrmodels.cli import main
+from pbrmodels.shell.cli import main
 from pbrmodels.validation import validate
 
 BROKEN = str(Path(__file__).with_name("broken_bsdfs.py"))
@@ -151,7 +151,7 @@ def test_cli_reads_a_json_file(tmp_path, capsys):
 
 
 def test_library_bad_input_raises_user_error_and_leaves_no_folder(tmp_path):
-    from pbrmodels.errors import UserError
+    from pbrmodels.base.errors import UserError
 
     with pytest.raises(UserError, match=r"cannot load BSDF 'nosuchplugin'"):
         validate({"type": "nosuchplugin"}, out=tmp_path / "a" / "b")

@@ -47,7 +47,7 @@ def test_a_corrupt_fresnel_record_is_a_miss(tmp_path, monkeypatch):
 
 PROBE = """
 import sys
-from pbrmodels.cli import main
+from pbrmodels.shell.cli import main
 code = main(sys.argv[1:])
 print("MITSUBA-LOADED" if "mitsuba" in sys.modules else "NO-MITSUBA")
 sys.exit(code)

@@ -142,7 +142,7 @@ def test03_render_a_builtin_scene(installed):
     installed.run(installed.bin / "pbrmodels", "render", "cornell_box", "--integrator", "direct",
                   "--resolution", "8", "6", "--spp", "1", "--out", out)
     shape = installed.python_json(
-        f"import json; from pbrmodels.exr import read_exr; print(json.dumps(read_exr({str(out)!r})[0].shape))")
+        f"import json; from pbrmodels.images.exr import read_exr; print(json.dumps(read_exr({str(out)!r})[0].shape))")
     assert shape[:2] == [6, 8]
 
 
@@ -151,9 +151,9 @@ def test04_every_builtin_scene_and_media_preset_loads(installed):
     expected_scenes = sorted(p.stem for p in (REPO / "data" / "scenes").glob("*.json"))
     found = installed.python_json(
         "import json, pbrmodels\n"
-        "from pbrmodels import media\n"
-        "from pbrmodels.render import load_scene\n"
-        "from pbrmodels.scene_library import discover\n"
+        "from pbrmodels.scenes import media\n"
+        "from pbrmodels.rendering.render import load_scene\n"
+        "from pbrmodels.scenes.library import discover\n"
         "pbrmodels.set_variant('llvm_ad_rgb')\n"
         "library = discover()\n"
         "xml = sorted({s for m in library.values() for s in m.scenes})\n"
@@ -182,7 +182,7 @@ def test05_fit_sweep_by_shipped_name_and_by_path(installed):
 
 def test06_report_with_a_scene_section(installed):
     cornell = installed.python_json(
-        "import json; from pbrmodels.scene_library import DATA_SCENES;"
+        "import json; from pbrmodels.scenes.library import DATA_SCENES;"
         "print(json.dumps(str(DATA_SCENES / 'cornell_box.xml')))")
     library = installed.work / "scenes"
     library.mkdir()

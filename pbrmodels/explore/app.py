@@ -27,7 +27,7 @@ import traceback
 
 import numpy as np
 
-from pbrmodels.errors import UserError, user_message
+from pbrmodels.base.errors import UserError, user_message
 from pbrmodels.explore import model as models
 from pbrmodels.explore import references, views
 from pbrmodels.explore.preview import RESOLUTION, ProgressivePreview, to_rgba

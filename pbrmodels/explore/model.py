@@ -105,7 +105,7 @@ def _parameter(model: str, fresnel: str, slider: str) -> Parameter:
 
 
 def check_model(model: str) -> str:
-    from pbrmodels.errors import UserError
+    from pbrmodels.base.errors import UserError
 
     if model not in MODELS:
         raise UserError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
@@ -113,7 +113,7 @@ def check_model(model: str) -> str:
 
 
 def check_fresnel(fresnel: str) -> str:
-    from pbrmodels.errors import UserError
+    from pbrmodels.base.errors import UserError
 
     if fresnel not in FRESNEL_MODES:
         raise UserError(f"unknown Fresnel mode {fresnel!r}; choose from {', '.join(FRESNEL_MODES)}")
@@ -123,10 +123,10 @@ def check_fresnel(fresnel: str) -> str:
 def check_values(model: str, fresnel: str, values: dict[str, float]) -> dict[str, float]:
     """``values`` (slider name → number) with every slider of the model,
     each finite and within its slider's range; a one-line
-    :class:`~pbrmodels.errors.UserError` otherwise."""
+    :class:`~pbrmodels.base.errors.UserError` otherwise."""
     import math
 
-    from pbrmodels.errors import UserError
+    from pbrmodels.base.errors import UserError
 
     out = {}
     for name in slider_names(model, fresnel):

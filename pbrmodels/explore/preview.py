@@ -2,10 +2,10 @@
 side, progressively, in a thread of their own.
 
 Each change of either material starts a new job: the
-:func:`pbrmodels.scenes.material_preview` scene of both is loaded once and
-rendered by :func:`pbrmodels.render.render_scene` in passes of growing spp
+:func:`pbrmodels.scenes.builtin.material_preview` scene of both is loaded once and
+rendered by :func:`pbrmodels.rendering.render.render_scene` in passes of growing spp
 (:data:`PASS_SPP`, fresh seeds), summed by
-:class:`pbrmodels.convergence.PassSums`; after every pass the running means
+:class:`pbrmodels.rendering.convergence.PassSums`; after every pass the running means
 go to ``on_frame``. A newer job stops the old one between passes.
 """
 
@@ -95,15 +95,15 @@ class ProgressivePreview:
             try:
                 self._render(job, model_bsdf, reference_bsdf)
             except Exception as error:  # noqa: BLE001 - shown in the page, the thread goes on
-                from pbrmodels.errors import user_message
+                from pbrmodels.base.errors import user_message
 
                 self.on_error(job, user_message(error) or f"{type(error).__name__}: {error}")
 
     def _render(self, job: int, model_bsdf: dict, reference_bsdf: dict) -> None:
-        from pbrmodels.convergence import PassSums
-        from pbrmodels.errors import UserError
-        from pbrmodels.render import render_scene
-        from pbrmodels.scenes import material_preview
+        from pbrmodels.rendering.convergence import PassSums
+        from pbrmodels.base.errors import UserError
+        from pbrmodels.rendering.render import render_scene
+        from pbrmodels.scenes.builtin import material_preview
 
         scenes = {}
         with self.lock:
@@ -115,7 +115,7 @@ class ProgressivePreview:
                 try:
                     scenes[name] = mi.load_dict(material_preview(bsdf, self.resolution))
                 except Exception as error:  # noqa: BLE001 - Mitsuba's parser errors
-                    from pbrmodels.render import mitsuba_message
+                    from pbrmodels.rendering.render import mitsuba_message
 
                     raise UserError(f"preview of the {name}: {mitsuba_message(error)}") from None
         sums = {name: PassSums() for name in scenes}
@@ -151,7 +151,7 @@ def _stop_all(timeout: float = 10.0) -> None:
 def to_rgba(image: np.ndarray) -> np.ndarray:
     """A linear RGB image (H, W, 3) as Bokeh's ``image_rgba`` wants it: (H, W)
     uint32 RGBA, sRGB-encoded, row 0 at the bottom."""
-    from pbrmodels.imaging import linear_to_srgb, to_uint8
+    from pbrmodels.images.imaging import linear_to_srgb, to_uint8
 
     rgb = to_uint8(linear_to_srgb(np.asarray(image)[..., :3]))
     rgba = np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=-1)

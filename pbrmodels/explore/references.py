@@ -16,7 +16,7 @@ import json
 
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: Preset references (roughness set by the α slider).
 PRESETS = {
@@ -56,7 +56,7 @@ def reference_from(kind: str, text: str = "", alpha: float | None = None) -> dic
     if kind in PRESETS:
         reference = copy.deepcopy(PRESETS[kind])
     elif kind == JSON:
-        from pbrmodels.jsonarg import parse_json_argument
+        from pbrmodels.base.jsonarg import parse_json_argument
 
         if not text.strip():
             raise UserError("reference JSON: give a load_dict dictionary, e.g. "

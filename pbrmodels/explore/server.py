@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import socket
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: Bokeh's usual port.
 DEFAULT_PORT = 5006

@@ -6,7 +6,7 @@ views from :func:`~pbrmodels.explore.model.model_brdf` (the reference
 formulas), the reference's from Mitsuba, a fit from :func:`pbrmodels.fit`
 (the pipeline behind ``pbrmodels fit``), ΔE2000 from
 :func:`pbrmodels.fits.verify.verify`. Every user mistake is a one-line
-:class:`~pbrmodels.errors.UserError`; the state is left as it was before
+:class:`~pbrmodels.base.errors.UserError`; the state is left as it was before
 the call that raised.
 
 Mitsuba is used from several threads (the page's callbacks, the preview,
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 from pbrmodels.explore import model as models
 from pbrmodels.explore import references, views
 

@@ -18,7 +18,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 
 #: BSDFs loaded inside :func:`reusing_loads`, by (variant, dictionary as JSON)
@@ -67,7 +67,7 @@ def _load(bsdf_dict: dict):
     try:
         bsdf = mi.load_dict(dict(bsdf_dict))
     except Exception as error:  # Mitsuba raises RuntimeError; Python plugins may raise anything
-        from pbrmodels.render import mitsuba_message
+        from pbrmodels.rendering.render import mitsuba_message
 
         message = mitsuba_message(error).removeprefix("node 'root': ")
         raise UserError(f"cannot load BSDF {bsdf_dict.get('type')!r}: {message}") from None

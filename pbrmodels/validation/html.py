@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pbrmodels.atomic import atomic_path, ensure_writable, transaction, write_text
+from pbrmodels.base.atomic import atomic_path, ensure_writable, transaction, write_text
 from pbrmodels.validation.result import Report
 
 CHANNEL_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")

@@ -10,7 +10,7 @@ import time
 import traceback
 from pathlib import Path
 
-from pbrmodels.errors import UserError, one_line
+from pbrmodels.base.errors import UserError, one_line
 from pbrmodels.validation import (albedo, chi2, consistency, evaluate, gradients, lobes, reciprocity, robustness,
                                   variants)
 from pbrmodels.validation.result import CheckResult, Report
@@ -193,7 +193,7 @@ def validate(bsdf_dict: dict, *, variant: str | None = None, quick: bool = False
         raise UserError(f"validate runs in a JIT variant (llvm_* or cuda_*), not {variant!r}; "
                         f"{variants.counterpart(variant)} checks the scalar path against it")
     variant = measured_variant(bsdf_dict, variant)  # an RGL file's one-line errors, before Mitsuba's
-    from pbrmodels.atomic import ensure_writable, transaction
+    from pbrmodels.base.atomic import ensure_writable, transaction
 
     with transaction():  # a run that fails (bad input, an interruption) leaves no folder or file behind
         if out is not None:

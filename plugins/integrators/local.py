@@ -117,7 +117,7 @@ class Local:
     without vertex normals uses its face normal at the vertices; Mitsuba's
     ``rectangle`` and ``cube`` are meshes (of 2 and 12 triangles: a big
     Gouraud-shaded rectangle is lit at its four corners only). Per-vertex
-    normals of our own meshes come from :mod:`pbrmodels.normals`.
+    normals of our own meshes come from :mod:`pbrmodels.scenes.normals`.
 
     ``two_sided`` (OpenGL's ``LIGHT_MODEL_TWO_SIDE``): on a face seen from
     behind, the normals are reversed; otherwise back faces are lit with the

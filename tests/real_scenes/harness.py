@@ -324,7 +324,7 @@ class Plain:
 
     def layers(self, image: np.ndarray) -> dict:
         """{"rgb": (H, W, 3), layer: (H, W, C) ...} of a render, split by channel name."""
-        from pbrmodels.render import split_layers
+        from pbrmodels.rendering.render import split_layers
 
         rgb, layers = split_layers(image, self.names)
         return {"rgb": rgb, **layers}
@@ -339,7 +339,7 @@ def plain_mitsuba(path: Path) -> Plain:
     """Load ``path`` with plain ``mi.load_file`` and render it once (seed 0)."""
     import mitsuba as mi
 
-    from pbrmodels.render import channel_names
+    from pbrmodels.rendering.render import channel_names
 
     use_variant()
     out = Plain(Path(path))
@@ -375,7 +375,7 @@ class Run:
 
     def read(self):
         """(layers {"rgb": ..., name: ...} without the stderr layer, metadata)."""
-        from pbrmodels.exr import read_exr
+        from pbrmodels.images.exr import read_exr
 
         rgb, layers, meta = read_exr(self.out)
         layers.pop("stderr", None)
@@ -387,11 +387,11 @@ class Run:
 
 
 def pbrmodels_render(scene: Path, out: Path, *args, timeout: float = CLI_TIMEOUT, cwd=None) -> Run:
-    """``python -m pbrmodels.cli render SCENE --out OUT ARGS...`` under a timeout."""
+    """``python -m pbrmodels.shell.cli render SCENE --out OUT ARGS...`` under a timeout."""
     argv = ["render", str(scene), "--out", str(out), *map(str, args)]
     start = time.perf_counter()
     try:
-        done = subprocess.run([sys.executable, "-m", "pbrmodels.cli", *argv], capture_output=True, text=True,
+        done = subprocess.run([sys.executable, "-m", "pbrmodels.shell.cli", *argv], capture_output=True, text=True,
                               timeout=timeout, cwd=cwd)
         code, stdout, stderr = done.returncode, done.stdout, done.stderr
     except subprocess.TimeoutExpired as expired:

@@ -2,9 +2,9 @@
 
 :class:`UserError` is the one exception type for mistakes a user can fix:
 bad input, an unusable output path, a plan too large for the machine.
-:func:`pbrmodels.cli.main` prints it as ``pbrmodels COMMAND: error: MESSAGE``
+:func:`pbrmodels.shell.cli.main` prints it as ``pbrmodels COMMAND: error: MESSAGE``
 on standard error, exits with status 2, writes nothing on standard output
-and leaves no output files behind (see :mod:`pbrmodels.atomic`).
+and leaves no output files behind (see :mod:`pbrmodels.base.atomic`).
 
 A few errors raised by the libraries underneath are user errors too (an
 LLVM that would abort, a plugin parameter out of range, a size Dr.Jit

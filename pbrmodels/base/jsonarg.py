@@ -21,7 +21,7 @@ import errno
 import json
 from pathlib import Path
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: The largest ``@file`` read: a load_dict dictionary is a few hundred bytes;
 #: this bound stops ``@/dev/zero`` or a wrongly named data file from filling the memory.
@@ -76,11 +76,11 @@ def parse_json_argument(text: str, what: str, *, hint: str = "") -> dict:
     >>> parse_json_argument('{"type": diffuse}', "--reference")
     Traceback (most recent call last):
     ...
-    pbrmodels.errors.UserError: --reference is not valid JSON: Expecting value at line 1 column 10
+    pbrmodels.base.errors.UserError: --reference is not valid JSON: Expecting value at line 1 column 10
     >>> parse_json_argument('["diffuse"]', "--reference")
     Traceback (most recent call last):
     ...
-    pbrmodels.errors.UserError: --reference must be a JSON object (a load_dict dictionary), got a list
+    pbrmodels.base.errors.UserError: --reference must be a JSON object (a load_dict dictionary), got a list
     """
     source = what
     if text.startswith("@"):

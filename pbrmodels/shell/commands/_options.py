@@ -1,15 +1,15 @@
 """Options shared by ``render``, ``report`` and ``fit-sweep``: convergence
 (``--target-error``, ``--max-spp``, ``--max-time``) and distribution
 (``--workers``, ``--scheduler``). Each ``check_*`` raises a one-line
-:class:`~pbrmodels.errors.UserError` (exit 2) before any work starts; the
-bounds themselves are :mod:`pbrmodels.limits`' (``--max-spp`` at most
-:data:`~pbrmodels.limits.MAX_SPP`)."""
+:class:`~pbrmodels.base.errors.UserError` (exit 2) before any work starts; the
+bounds themselves are :mod:`pbrmodels.base.limits`' (``--max-spp`` at most
+:data:`~pbrmodels.base.limits.MAX_SPP`)."""
 
 from __future__ import annotations
 
 
 def add_convergence_options(parser) -> None:
-    group = parser.add_argument_group("convergence (pbrmodels.convergence)")
+    group = parser.add_argument_group("convergence (pbrmodels.rendering.convergence)")
     group.add_argument("--target-error", type=float, metavar="E",
                        help="render in passes until the relative RMS standard error of the image is at "
                             "most E (0 < E < 1, e.g. 0.01), or a limit below is reached")
@@ -19,7 +19,7 @@ def add_convergence_options(parser) -> None:
 
 
 def add_distribution_options(parser) -> None:
-    group = parser.add_argument_group("distribution on Dask (pbrmodels.distributed)")
+    group = parser.add_argument_group("distribution on Dask (pbrmodels.rendering.distributed)")
     group.add_argument("--workers", type=int, metavar="N",
                        help="run the work on a local Dask cluster of N worker processes, each with "
                             "its share of the cores (default: in-process, no cluster)")
@@ -29,8 +29,8 @@ def add_distribution_options(parser) -> None:
 
 
 def check_convergence_options(args) -> None:
-    from pbrmodels import limits
-    from pbrmodels.errors import UserError
+    from pbrmodels.base import limits
+    from pbrmodels.base.errors import UserError
 
     args.target_error = limits.target_error(args.target_error)
     args.max_spp = limits.max_spp(args.max_spp)
@@ -41,13 +41,13 @@ def check_convergence_options(args) -> None:
 
 
 def check_distribution_options(args) -> None:
-    from pbrmodels.distributed import check_options
+    from pbrmodels.rendering.distributed import check_options
 
     check_options(args.workers, args.scheduler)
 
 
 def executor(args):
-    """The :func:`pbrmodels.distributed.executor` the options ask for."""
-    from pbrmodels.distributed import executor as make
+    """The :func:`pbrmodels.rendering.distributed.executor` the options ask for."""
+    from pbrmodels.rendering.distributed import executor as make
 
     return make(workers=args.workers, scheduler=args.scheduler)

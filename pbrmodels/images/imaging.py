@@ -13,8 +13,8 @@ import colour
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from pbrmodels.atomic import atomic_path
-from pbrmodels.errors import UserError
+from pbrmodels.base.atomic import atomic_path
+from pbrmodels.base.errors import UserError
 
 
 def linear_to_srgb(image: np.ndarray, exposure: float = 0.0) -> np.ndarray:
@@ -63,7 +63,7 @@ def read_image(path: str | os.PathLike) -> tuple[np.ndarray, bool]:
     """
     path = Path(path)
     if path.suffix.lower() == ".exr":
-        from pbrmodels.exr import read_exr
+        from pbrmodels.images.exr import read_exr
 
         return read_exr(path)[0], True
     if not path.is_file():

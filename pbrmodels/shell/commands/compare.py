@@ -18,8 +18,8 @@ def add_arguments(parser):
 def run(args) -> int:
     import json
 
-    from pbrmodels.compare import compare_files
-    from pbrmodels.errors import UserError
+    from pbrmodels.images.compare import compare_files
+    from pbrmodels.base.errors import UserError
 
     if args.max_delta_e is not None and not args.max_delta_e > 0:
         raise UserError(f"--max-delta-e must be positive, got {args.max_delta_e}")

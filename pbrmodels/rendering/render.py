@@ -5,7 +5,7 @@ or a loaded ``mi.Scene``, optionally with another integrator than the
 scene's own, and returns the image as a float32 (H, W, C) array and the
 settings that reproduce it. :func:`load_scene` and :func:`load_integrator`
 turn Mitsuba's multi-line loader errors into one-line
-:class:`~pbrmodels.errors.UserError` messages; :func:`split_layers` splits
+:class:`~pbrmodels.base.errors.UserError` messages; :func:`split_layers` splits
 the channels of an ``aov`` render into the image and its AOV layers.
 
 Reproducibility: the same scene, seed, spp and variant give identical
@@ -25,12 +25,12 @@ renders the same pixels. Dr.Jit keeps its thread pool throughout: with one
 thread, reading an OpenEXR file deadlocks.
 
 Renders in passes: :func:`render_converged` renders a plan of passes
-(:mod:`pbrmodels.convergence`: independent seeds, at most
+(:mod:`pbrmodels.rendering.convergence`: independent seeds, at most
 :data:`PASS_SAMPLES` samples each), merges them in pass order into the image
 and its per-pixel standard error, and stops at a target error, a maximum
 spp or a time limit. The passes run in-process or, through
-:mod:`pbrmodels.distributed`, on Dask workers, which receive the XML scene
-and the files it references as bytes (:mod:`pbrmodels.scene_files`); the
+:mod:`pbrmodels.rendering.distributed`, on Dask workers, which receive the XML scene
+and the files it references as bytes (:mod:`pbrmodels.scenes.files`); the
 image is the same pixel for pixel either way. Pass 0 uses ``seed`` itself
 (a one-pass render equals ``mi.render(scene, spp=spp, seed=seed)``), pass
 k > 0 a seed derived from (seed, k). :func:`render_scene` without progress
@@ -38,7 +38,7 @@ is one ``mi.render`` call; with progress it is :func:`render_converged` of
 the fixed plan.
 
 Structured samplers (``stratified``, ``multijitter``, ``orthogonal``,
-``ldsampler``; :data:`~pbrmodels.convergence.STRUCTURED_SAMPLERS`) lose
+``ldsampler``; :data:`~pbrmodels.rendering.convergence.STRUCTURED_SAMPLERS`) lose
 their pattern when a render is split into small passes with fresh seeds.
 Without a target error or time limit their render is therefore one pass at
 the full spp, exactly ``mi.render(scene, spp=spp, seed=seed)`` (at the count
@@ -65,13 +65,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbrmodels.convergence import (DEFAULT_MAX_SPP, DEFAULT_PASSES, ERROR_STATISTIC, SAMPLER_COUNTS,
+from pbrmodels.rendering.convergence import (DEFAULT_MAX_SPP, DEFAULT_PASSES, ERROR_STATISTIC, SAMPLER_COUNTS,
                                    STRUCTURED_MIN_SPP, STRUCTURED_SAMPLERS, TARGET_PASSES, Pass, PassPlan, PassSums, SizedPlan,
                                    StoppingRule, geometric_pass_sizes, pass_seed, pass_spp_for, structured_pass_spp)
-from pbrmodels.errors import UserError
-from pbrmodels import limits
-from pbrmodels.limits import check_render
-from pbrmodels.progress import ProgressBar
+from pbrmodels.base.errors import UserError
+from pbrmodels.base import limits
+from pbrmodels.base.limits import check_render
+from pbrmodels.base.progress import ProgressBar
 
 #: Samples (pixels × spp) per rendering pass; larger renders are split and show progress.
 PASS_SAMPLES = 1 << 22
@@ -134,20 +134,20 @@ def load_scene(path: str | os.PathLike, parameters: dict | None = None):
 
     Raises :class:`UserError` for a missing, unreadable or malformed file,
     an unknown plugin, a bad plugin parameter, an unused ``parameters`` key
-    or an integrator count beyond :data:`pbrmodels.limits.INTEGRATOR_COUNTS`.
+    or an integrator count beyond :data:`pbrmodels.base.limits.INTEGRATOR_COUNTS`.
     The vertex normals Mitsuba computes are made reproducible
     (:func:`reproducible_vertex_normals`).
     """
     import mitsuba as mi
 
-    from pbrmodels.scene_files import check_scene_integrators
+    from pbrmodels.scenes.files import check_scene_integrators
 
     path = Path(path)
     if not path.is_file():
         raise UserError(f"no such scene file: {str(path)!r}")
     params = {str(k): str(v) for k, v in (parameters or {}).items()}
     check_scene_integrators(path, params)
-    _at_least_two_threads()  # max_depth, shading_samples ... within pbrmodels.limits
+    _at_least_two_threads()  # max_depth, shading_samples ... within pbrmodels.base.limits
     try:
         scene = mi.load_file(str(path), **params)
     except Exception as error:  # noqa: BLE001 - Mitsuba raises RuntimeError with parser details
@@ -157,11 +157,11 @@ def load_scene(path: str | os.PathLike, parameters: dict | None = None):
 
 
 def _at_least_two_threads() -> None:
-    """Dr.Jit's pool raised to :data:`pbrmodels.distributed.MIN_DRJIT_THREADS` if smaller (a
+    """Dr.Jit's pool raised to :data:`pbrmodels.rendering.distributed.MIN_DRJIT_THREADS` if smaller (a
     one-core machine's default): with one thread, reading an EXR file deadlocks."""
     import drjit as dr
 
-    from pbrmodels.distributed import MIN_DRJIT_THREADS
+    from pbrmodels.rendering.distributed import MIN_DRJIT_THREADS
 
     if dr.thread_count() < MIN_DRJIT_THREADS:
         dr.set_thread_count(MIN_DRJIT_THREADS)
@@ -246,7 +246,7 @@ def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarr
     summed per vertex in face order in float64 (:func:`numpy.bincount`)
     and normalized. A degenerate triangle
     makes its vertices' normals NaN, as in Mitsuba. The same weighting as
-    :func:`pbrmodels.normals.vertex_normals` (``"angle"``, which skips
+    :func:`pbrmodels.scenes.normals.vertex_normals` (``"angle"``, which skips
     degenerate triangles), in a form 2.5 × faster on large meshes.
     """
     p = np.asarray(positions, np.float32)  # Mitsuba's steps in its float32, only the sums in float64
@@ -270,7 +270,7 @@ def load_integrator(spec):
     """An integrator from a plugin name (``"path"``), a ``load_dict``
     dictionary or an ``mi.Integrator``. Raises :class:`UserError` for an
     unknown plugin, a bad parameter or a count beyond
-    :data:`pbrmodels.limits.INTEGRATOR_COUNTS` (``max_depth`` ...)."""
+    :data:`pbrmodels.base.limits.INTEGRATOR_COUNTS` (``max_depth`` ...)."""
     import mitsuba as mi
 
     if isinstance(spec, mi.Integrator):
@@ -435,7 +435,7 @@ class Converged:
     """A render in passes: ``image`` (H, W, C) float32, the mean of the
     passes; ``stderr`` (H, W, C) float32, its per-pixel standard error
     (``None`` after a single pass); ``metadata`` as :func:`render_scene`'s,
-    plus ``pass_spp``, ``error`` (:func:`pbrmodels.convergence.relative_error`),
+    plus ``pass_spp``, ``error`` (:func:`pbrmodels.rendering.convergence.relative_error`),
     ``error_statistic``, ``target_error``, ``target_reached``, ``max_spp``,
     ``max_time``, ``stopped`` (``"spp"``, ``"target_error"``, ``"max_spp"`` or
     ``"max_time"``), ``executor``, ``sampler`` (the scene sampler's plugin
@@ -448,8 +448,8 @@ class Converged:
 
     @property
     def layers(self) -> dict[str, np.ndarray]:
-        """The standard error as the EXR layer :data:`~pbrmodels.convergence.STDERR_LAYER` (RGB part)."""
-        from pbrmodels.convergence import STDERR_LAYER
+        """The standard error as the EXR layer :data:`~pbrmodels.rendering.convergence.STDERR_LAYER` (RGB part)."""
+        from pbrmodels.rendering.convergence import STDERR_LAYER
 
         return {} if self.stderr is None else {STDERR_LAYER: self.stderr[..., :3]}
 
@@ -459,7 +459,7 @@ class SceneRecipe:
     """A ``load_dict`` scene built where it is rendered: ``function``
     (``"module:name"``) called with the JSON ``arguments``. Scenes holding
     Mitsuba objects (transforms) cannot be pickled; their recipe can, so a
-    built-in scene such as :func:`pbrmodels.scenes.material_preview` reaches
+    built-in scene such as :func:`pbrmodels.scenes.builtin.material_preview` reaches
     Dask workers this way."""
 
     function: str
@@ -488,7 +488,7 @@ _LOADED_MAX = 4
 class PassRenderer:
     """The pure task of one pass: ``renderer(Pass) -> (H, W, C) float32``.
 
-    Holds what a worker needs, by value: the scene (:class:`~pbrmodels.scene_files.SceneFiles`,
+    Holds what a worker needs, by value: the scene (:class:`~pbrmodels.scenes.files.SceneFiles`,
     or a picklable ``load_dict`` dictionary), its XML ``parameters`` (sorted
     pairs), the ``integrator`` spec (``None``: the scene's own), ``aovs`` (an
     ``aov`` integrator's ``aovs`` string wrapped around it, or ``None``) and
@@ -513,7 +513,7 @@ class PassRenderer:
         import mitsuba as mi
 
         import pbrmodels
-        from pbrmodels.scene_files import SceneFiles
+        from pbrmodels.scenes.files import SceneFiles
 
         if mi.variant() != self.variant:
             pbrmodels.set_variant(self.variant)
@@ -535,7 +535,7 @@ class PassRenderer:
 def _sampler_counts(sampler):
     """``own(n)``: the sample count ``sampler`` renders when asked for n
     (Mitsuba rounds a structured sampler's count up to one of its own; see
-    :data:`~pbrmodels.convergence.SAMPLER_COUNTS`), asked of a clone with
+    :data:`~pbrmodels.rendering.convergence.SAMPLER_COUNTS`), asked of a clone with
     Mitsuba's rounding warnings silenced."""
     import mitsuba as mi
 
@@ -564,16 +564,16 @@ def _sampler_name(sampler) -> str:
 
 def _structured_plan(sampler, name: str, seed: int, total: int, pixels: int, *, single: bool,
                      pass_spp: int | None) -> tuple[PassPlan | SizedPlan, str]:
-    """The plan of a structured sampler (:data:`~pbrmodels.convergence.STRUCTURED_SAMPLERS`)
+    """The plan of a structured sampler (:data:`~pbrmodels.rendering.convergence.STRUCTURED_SAMPLERS`)
     and the sentence that says how it keeps the sampler's structure.
 
     Without a target error or time limit (``single``) it is one pass of the
     count ``mi.render(spp=total)`` draws, as Mitsuba renders it (unless that
     is more than 2^32 samples in one call). With ``pass_spp``, every pass is
     the sampler's own count at most ``pass_spp``
-    (:func:`~pbrmodels.convergence.structured_pass_spp`), the total a whole
+    (:func:`~pbrmodels.rendering.convergence.structured_pass_spp`), the total a whole
     number of passes. Otherwise the passes grow geometrically
-    (:func:`~pbrmodels.convergence.geometric_pass_sizes`): whole patterns,
+    (:func:`~pbrmodels.rendering.convergence.geometric_pass_sizes`): whole patterns,
     each at least twice the one before, none above :data:`PASS_SAMPLES`
     samples, at most ``total`` spp in all."""
     own = _sampler_counts(sampler)
@@ -613,21 +613,21 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     spp : int, optional
         Without ``target_error``: the samples per pixel (default: the
         scene's), at most ``max_spp``. With it: the spp limit when
-        ``max_spp`` is not given (default :data:`~pbrmodels.convergence.DEFAULT_MAX_SPP`).
+        ``max_spp`` is not given (default :data:`~pbrmodels.rendering.convergence.DEFAULT_MAX_SPP`).
     integrator : str, dict or mitsuba.Integrator, optional
         Replaces the scene's own (a plugin name or dictionary on workers).
     aovs : str, optional
         Wrap the integrator in Mitsuba's ``aov`` integrator with these AOVs.
     target_error : float, optional
-        Stop once :func:`~pbrmodels.convergence.relative_error` is at most this.
+        Stop once :func:`~pbrmodels.rendering.convergence.relative_error` is at most this.
     max_spp, max_time : optional
         Stop at this many samples per pixel / seconds.
     pass_spp : int, optional
-        Samples per pixel of each pass (default :func:`~pbrmodels.convergence.pass_spp_for`);
+        Samples per pixel of each pass (default :func:`~pbrmodels.rendering.convergence.pass_spp_for`);
         for a structured sampler, the nearest of its own counts at most this
-        (:func:`~pbrmodels.convergence.structured_pass_spp`).
+        (:func:`~pbrmodels.rendering.convergence.structured_pass_spp`).
     executor : optional
-        A :mod:`pbrmodels.distributed` executor (default: in-process).
+        A :mod:`pbrmodels.rendering.distributed` executor (default: in-process).
     progress : text stream, optional
         Shows one progress bar (passes done of planned), named ``label``.
 
@@ -635,8 +635,8 @@ def render_converged(scene, *, spp: int | None = None, seed: int = 0, variant: s
     -------
     Converged
     """
-    from pbrmodels.distributed import InProcess
-    from pbrmodels.scene_files import scene_files
+    from pbrmodels.rendering.distributed import InProcess
+    from pbrmodels.scenes.files import scene_files
 
     spp = limits.max_spp(spp, "spp")
     max_spp = limits.max_spp(max_spp, "max_spp")

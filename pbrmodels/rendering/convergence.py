@@ -35,7 +35,7 @@ number, the *relative RMS error*
     \\qquad \\varepsilon = 10^{-2},
 
 over the N pixel channels (R, G, B). E² is the expected relative MSE
-(:func:`pbrmodels.compare.relative_mse`, the same ε) between this render and
+(:func:`pbrmodels.images.compare.relative_mse`, the same ε) between this render and
 the converged image, so a target error of 0.01 means "an expected relMSE of
 10⁻⁴ against the truth". Why this statistic:
 
@@ -75,8 +75,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbrmodels import limits
-from pbrmodels.errors import UserError
+from pbrmodels.base import limits
+from pbrmodels.base.errors import UserError
 
 #: Samples (pixels × spp) per rendering pass at most: a bound on a pass's memory.
 PASS_SAMPLES = 1 << 22
@@ -92,7 +92,7 @@ TARGET_PASSES = 64
 #: Passes before the error estimate may stop a render on its target.
 MIN_PASSES = 4
 
-#: ε of the relative error, the same as :data:`pbrmodels.compare.RELMSE_EPSILON`.
+#: ε of the relative error, the same as :data:`pbrmodels.images.compare.RELMSE_EPSILON`.
 RELATIVE_EPSILON = 1e-2
 
 #: The largest spp a target-error render takes when no ``max_spp`` is given.

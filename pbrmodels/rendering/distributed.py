@@ -35,7 +35,7 @@ import os
 import re
 from collections.abc import Callable, Iterable, Iterator
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: How often a task that raised is tried again before its error is reported.
 RETRIES = 2

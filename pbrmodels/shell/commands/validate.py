@@ -42,11 +42,11 @@ def parse_bsdf(text: str) -> dict:
     ------
     UserError
         For a missing or unreadable file, invalid JSON or JSON that is not an
-        object (:func:`pbrmodels.jsonarg.parse_json_argument`), or an object
+        object (:func:`pbrmodels.base.jsonarg.parse_json_argument`), or an object
         without a ``"type"``.
     """
-    from pbrmodels.errors import UserError
-    from pbrmodels.jsonarg import parse_json_argument
+    from pbrmodels.base.errors import UserError
+    from pbrmodels.base.jsonarg import parse_json_argument
 
     if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", text):
         return {"type": text}

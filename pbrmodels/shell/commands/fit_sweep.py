@@ -21,7 +21,7 @@ def add_arguments(parser):
                              "(default: the committed sweep; quick: a smoke test in seconds)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    from pbrmodels.commands._options import add_distribution_options
+    from pbrmodels.shell.commands._options import add_distribution_options
 
     add_distribution_options(parser)
 
@@ -40,10 +40,10 @@ def check_lobes(config: dict) -> None:
 
 def run(args) -> int:
     from pbrmodels.fits.cache import enable_jax_compilation_cache
-    from pbrmodels.atomic import ensure_writable
+    from pbrmodels.base.atomic import ensure_writable
     from pbrmodels.fits.sweep import load_config, run_sweep
 
-    from pbrmodels.commands._options import check_distribution_options, executor
+    from pbrmodels.shell.commands._options import check_distribution_options, executor
 
     check_distribution_options(args)
     config = load_config(args.config)

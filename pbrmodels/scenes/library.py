@@ -56,7 +56,7 @@ Keys (required unless a default is given):
 ``target_error``
     ``{"final": E}`` (either quality optional, 0 < E < 1): at that quality
     each render runs in passes until its relative RMS standard error is at
-    most E (:mod:`pbrmodels.convergence`), and ``spp`` becomes the largest
+    most E (:mod:`pbrmodels.rendering.convergence`), and ``spp`` becomes the largest
     spp it may take. Without it the quality renders exactly ``spp``.
 ``renders``
     A non-empty list; each render has a unique ``label`` (letters, digits,
@@ -68,7 +68,7 @@ Keys (required unless a default is given):
 ``compare``
     Optional list of ``[A, B]`` or ``[A, B, caption]``: the report shows
     the ΔE2000 false-colour map and B − A for each pair with RMSE, relMSE
-    and ΔE figures (:mod:`pbrmodels.compare`; B is the reference). A and B
+    and ΔE figures (:mod:`pbrmodels.images.compare`; B is the reference). A and B
     are labels of this manifest or ``<manifest name>/<label>`` of another.
 
 Keys starting with ``_`` are comments and ignored; any other unknown key is
@@ -84,7 +84,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pbrmodels.datafiles import data_path
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: The built-in scene folder (``data/scenes``, installed as package data: :mod:`pbrmodels.datafiles`).
 DATA_SCENES = data_path("scenes")

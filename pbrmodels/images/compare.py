@@ -16,7 +16,7 @@ every measure and counted in :attr:`ImageDifference.nonfinite`.
 Files rendered by ``pbrmodels render`` or ``report`` carry their per-pixel
 standard error (EXR layer ``stderr``); :func:`compare_files` then also says
 whether the difference is within that noise
-(:func:`pbrmodels.convergence.noise_test`).
+(:func:`pbrmodels.rendering.convergence.noise_test`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from pathlib import Path
 import colour
 import numpy as np
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: CIE 1931 2° chromaticity of D65, the white of sRGB and of the CIELAB conversion.
 D65 = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
@@ -49,7 +49,7 @@ class ImageDifference:
     width: int
     height: int
     nonfinite: int
-    #: :class:`pbrmodels.convergence.NoiseTest` as a dict when either image carries its
+    #: :class:`pbrmodels.rendering.convergence.NoiseTest` as a dict when either image carries its
     #: per-pixel standard error (an EXR ``stderr`` layer), else ``None``.
     noise: dict | None = None
 
@@ -63,7 +63,7 @@ class ImageDifference:
                 f"({self.width}×{self.height})")
         text += f"  [{self.nonfinite} non-finite pixels ignored]" if self.nonfinite else ""
         if self.noise is not None:
-            from pbrmodels.convergence import NoiseTest
+            from pbrmodels.rendering.convergence import NoiseTest
 
             text += "\n" + NoiseTest(**self.noise).summary()
         return text
@@ -220,7 +220,7 @@ def false_colour(delta_e: np.ndarray, vmax: float | None = None, *, legend: bool
     non-finite pixels magenta, with a labelled colour bar below when ``legend``."""
     from PIL import Image, ImageDraw
 
-    from pbrmodels.imaging import label_font
+    from pbrmodels.images.imaging import label_font
 
     delta_e = np.asarray(delta_e, dtype=np.float64)
     finite = np.isfinite(delta_e)
@@ -256,7 +256,7 @@ def false_colour(delta_e: np.ndarray, vmax: float | None = None, *, legend: bool
 
 def read_linear(path: str | os.PathLike) -> np.ndarray:
     """An image file as linear-light RGB: EXR as stored, PNG/JPEG sRGB-decoded."""
-    from pbrmodels.imaging import read_image, srgb_to_linear
+    from pbrmodels.images.imaging import read_image, srgb_to_linear
 
     image, linear = read_image(path)
     image = as_rgb(image)
@@ -265,9 +265,9 @@ def read_linear(path: str | os.PathLike) -> np.ndarray:
 
 def read_stderr(path: str | os.PathLike) -> np.ndarray | None:
     """The per-pixel standard error an EXR written by ``pbrmodels render`` or
-    ``report`` carries (layer :data:`~pbrmodels.convergence.STDERR_LAYER`), or ``None``."""
-    from pbrmodels.convergence import STDERR_LAYER
-    from pbrmodels.exr import read_exr
+    ``report`` carries (layer :data:`~pbrmodels.rendering.convergence.STDERR_LAYER`), or ``None``."""
+    from pbrmodels.rendering.convergence import STDERR_LAYER
+    from pbrmodels.images.exr import read_exr
 
     if Path(path).suffix.lower() != ".exr":
         return None
@@ -280,8 +280,8 @@ def compare_files(path_a: str | os.PathLike, path_b: str | os.PathLike, out: str
     """Compare two image files (``b`` the reference); write the ΔE2000
     false-colour map to ``out`` (PNG) when given. The output path is checked
     before anything is computed and written atomically."""
-    from pbrmodels.atomic import ensure_writable
-    from pbrmodels.imaging import write_png
+    from pbrmodels.base.atomic import ensure_writable
+    from pbrmodels.images.imaging import write_png
 
     if out is not None:
         out = ensure_writable(out)
@@ -289,7 +289,7 @@ def compare_files(path_a: str | os.PathLike, path_b: str | os.PathLike, out: str
             raise UserError(f"the difference image is written as PNG: {str(out)!r} should end in .png")
     a, b = read_linear(path_a), read_linear(path_b)
     diff, de = compare_images(a, b, (str(path_a), str(path_b)))
-    from pbrmodels.convergence import noise_test
+    from pbrmodels.rendering.convergence import noise_test
 
     noise = noise_test(a, b, read_stderr(path_a), read_stderr(path_b))
     if noise is not None:

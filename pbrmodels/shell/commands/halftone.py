@@ -13,9 +13,9 @@ from __future__ import annotations
 import argparse
 
 from pbrmodels import halftone as ht
-from pbrmodels import limits
-from pbrmodels.atomic import ensure_writable
-from pbrmodels.errors import UserError
+from pbrmodels.base import limits
+from pbrmodels.base.atomic import ensure_writable
+from pbrmodels.base.errors import UserError
 
 HELP = "halftone an image (threshold, random, Bayer, blue-noise, error diffusion) and score it."
 
@@ -64,7 +64,7 @@ def _png_path(path: str, option: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pbrmodels.imaging import read_image, write_png
+    from pbrmodels.images.imaging import read_image, write_png
 
     # --- check everything before any work
     if args.out is None and args.contact_sheet is None:

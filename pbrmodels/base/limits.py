@@ -4,12 +4,12 @@ Every command that takes a seed, a sample count, a pass or step count or an
 image size checks it here, so that the same mistake gets the same one-line
 message everywhere and nothing absurd reaches Dr.Jit, Mitsuba or JAX. Each
 validator returns the checked value (converted to ``int`` or ``float``) or
-raises :class:`~pbrmodels.errors.UserError` naming the option, the value
+raises :class:`~pbrmodels.base.errors.UserError` naming the option, the value
 given and the allowed range.
 
 How to use them (new commands and options, please do the same)::
 
-    from pbrmodels import limits
+    from pbrmodels.base import limits
 
     def run(args):
         seed = limits.seed(args.seed)                          # [0, 2**32)
@@ -24,12 +24,12 @@ How to use them (new commands and options, please do the same)::
 integrator parameters that multiply the work (``max_depth``,
 ``shading_samples`` ..., :data:`INTEGRATOR_COUNTS`) with
 :func:`check_integrator` (a ``load_dict`` dictionary; done by
-:func:`pbrmodels.render.load_integrator`) and
-:func:`pbrmodels.scene_files.check_scene_integrators` (an XML scene's
-``<integrator>`` elements; done by :func:`pbrmodels.render.load_scene`),
+:func:`pbrmodels.rendering.render.load_integrator`) and
+:func:`pbrmodels.scenes.files.check_scene_integrators` (an XML scene's
+``<integrator>`` elements; done by :func:`pbrmodels.rendering.render.load_scene`),
 and inside library code that learns a size late (an XML film's resolution
 after ``-D resx=...``), :func:`check_render` before ``mi.render``:
-:func:`pbrmodels.render.render_scene` already calls it, so every command
+:func:`pbrmodels.rendering.render.render_scene` already calls it, so every command
 that renders through it is covered.
 
 Argparse ``type=`` functions (:func:`seed_type`, :func:`spp_type`,
@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 import numbers
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: Seeds are 32-bit: Mitsuba's samplers hash them with ``sample_tea_32``.
 SEED_LIMIT = 2**32
@@ -135,7 +135,7 @@ def positive_float(value, option: str, *, maximum: float | None = None) -> float
 # ---------------------------------------------------------------- convergence (library arguments too)
 #
 # These three also check what a library caller passes to
-# :func:`pbrmodels.render.render_converged`, so they take Python numbers
+# :func:`pbrmodels.rendering.render.render_converged`, so they take Python numbers
 # only: a string such as ``"0.1"`` or a float sample count such as ``4.0`` is
 # refused (where :func:`spp` would convert them), and ``None`` means "no
 # bound" and is returned as it is.
@@ -150,7 +150,7 @@ def target_error(value, option: str = "--target-error") -> float | None:
     >>> target_error(1)
     Traceback (most recent call last):
     ...
-    pbrmodels.errors.UserError: --target-error is a relative error between 0 and 1 (exclusive), got 1
+    pbrmodels.base.errors.UserError: --target-error is a relative error between 0 and 1 (exclusive), got 1
     """
     if value is None:
         return None
@@ -181,7 +181,7 @@ def max_spp(value, option: str = "--max-spp", *, maximum: int = MAX_SPP) -> int 
     >>> max_spp(4.0)
     Traceback (most recent call last):
     ...
-    pbrmodels.errors.UserError: --max-spp must be a positive integer, got 4.0
+    pbrmodels.base.errors.UserError: --max-spp must be a positive integer, got 4.0
     """
     if value is None:
         return None
@@ -309,7 +309,7 @@ def integrator_count(name: str, value, where: str = "the integrator") -> int:
     >>> integrator_count("shading_samples", 10**6, "--integrator")
     Traceback (most recent call last):
     ...
-    pbrmodels.errors.UserError: --integrator: shading_samples must be an integer in [1, 4096], got 1000000
+    pbrmodels.base.errors.UserError: --integrator: shading_samples must be an integer in [1, 4096], got 1000000
     """
     low, high = INTEGRATOR_COUNTS[name]
     return integer(value, f"{where}: {name}", minimum=low, maximum=high)
@@ -325,7 +325,7 @@ def check_integrator(spec, where: str = "--integrator") -> None:
     >>> check_integrator({"type": "path", "max_depth": 10**9})
     Traceback (most recent call last):
     ...
-    pbrmodels.errors.UserError: --integrator: max_depth must be an integer in [-1, 1024], got 1000000000
+    pbrmodels.base.errors.UserError: --integrator: max_depth must be an integer in [-1, 1024], got 1000000000
     """
     if not isinstance(spec, dict):
         return

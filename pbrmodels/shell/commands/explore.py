@@ -36,7 +36,7 @@ def run(args) -> int:
     import asyncio
     import json
 
-    from pbrmodels import atomic
+    from pbrmodels.base import atomic
     from pbrmodels.explore import server as srv
     from pbrmodels.explore.model import check_model
     from pbrmodels.explore.references import JSON

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbrmodels.datafiles import data_path
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: where the presets live (``data/media``, installed as package data: :mod:`pbrmodels.datafiles`)
 MEDIA_DIR = data_path("media")

@@ -16,7 +16,7 @@ Three layers, each usable alone:
   created is removed and every replaced file is put back: the outputs are
   exactly as they were. On success the kept copies are deleted.
 
-:func:`pbrmodels.cli.main` runs every command inside a transaction, so a
+:func:`pbrmodels.shell.cli.main` runs every command inside a transaction, so a
 command only has to write its files through this module (``write_exr``,
 ``write_png``, ``write_text`` and ``fits.plots`` already do) and create its
 folders with :func:`make_dirs` (not ``Path.mkdir``). Outside a transaction
@@ -36,7 +36,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 #: Guards the current transaction's records; held only for short steps
 #: (create a temporary file, rename it into place), never while writing.

@@ -1,26 +1,26 @@
 """The ``pbrmodels`` command line: a thin layer over the library.
 
-Each subcommand lives in ``pbrmodels/commands/<name>.py`` and exposes
+Each subcommand lives in ``pbrmodels/shell/commands/<name>.py`` and exposes
 ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``; it
 holds no physics.
 
 How every command fails (the README's "Bad input" promise), provided here
 once so that a new command gets it by being listed in :data:`COMMANDS`:
 
-* A user's mistake — a :class:`~pbrmodels.errors.UserError`, a bad
+* A user's mistake — a :class:`~pbrmodels.base.errors.UserError`, a bad
   argument, a plugin's :class:`~pbrmodels.plugins.params.ParameterError`,
   an :class:`~pbrmodels.variant.LLVMVersionError`, a size Dr.Jit or JAX
-  cannot allocate (:func:`pbrmodels.errors.user_message`) — prints exactly
+  cannot allocate (:func:`pbrmodels.base.errors.user_message`) — prints exactly
   one line, ``pbrmodels COMMAND: error: MESSAGE``, on standard error, nothing
   on standard output, and exits with status 2. Any other exception is a
   bug: its traceback is printed and the exit status is 1.
-* The command runs inside :func:`pbrmodels.atomic.transaction`: on failure
+* The command runs inside :func:`pbrmodels.base.atomic.transaction`: on failure
   every file and folder it created is removed and every file it replaced
   is restored.
 * SIGINT and SIGTERM stop the command at once, even inside a long
   ``mi.render`` or JAX call: the command runs in a worker thread while the
   main thread waits; on a signal the main thread rolls the transaction back
-  (:func:`pbrmodels.atomic.abort`), kills its child processes (Dask
+  (:func:`pbrmodels.base.atomic.abort`), kills its child processes (Dask
   workers), prints one line and ends the process with ``os._exit(130)``
   (SIGINT) or ``143`` (SIGTERM). The handler is re-installed every 20 ms,
   since each ``mi.render`` installs Mitsuba's own SIGINT handler.
@@ -36,9 +36,9 @@ import sys
 import threading
 import traceback
 
-from pbrmodels.errors import UserError, user_message
+from pbrmodels.base.errors import UserError, user_message
 
-#: Subcommand modules under pbrmodels.commands, in the order ``--help`` lists them.
+#: Subcommand modules under pbrmodels.shell.commands, in the order ``--help`` lists them.
 COMMANDS = ["render", "halftone", "compare", "report", "fit", "fit-sweep", "validate", "explore"]
 
 #: How often (seconds) the main thread looks at the worker; a signal wakes it sooner.
@@ -81,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "libraries whose numbers it reproduces, and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
     for name in COMMANDS:
-        module = importlib.import_module(f"pbrmodels.commands.{name.replace('-', '_')}")
+        module = importlib.import_module(f"pbrmodels.shell.commands.{name.replace('-', '_')}")
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
@@ -90,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _end_progress_line() -> None:
     """A message printed while a progress bar is drawn on the terminal starts on a line of its own."""
-    from pbrmodels.progress import end_line
+    from pbrmodels.base.progress import end_line
 
     end_line()
 
@@ -104,7 +104,7 @@ def run_command(command: str, work) -> int:
     """Run ``work()`` (a command's body, returning its exit status) with the
     failure rules of the module docstring; returns the exit status. Used by
     :func:`main`; a tool that wraps a command can call it too."""
-    from pbrmodels import atomic
+    from pbrmodels.base import atomic
 
     try:
         with atomic.transaction():
@@ -153,7 +153,7 @@ def _exit_on_signal(label: list[str]):
     """The SIGINT / SIGTERM handler: roll back, one line, ``os._exit(128 + signum)``.
 
     ``label[0]`` names the command (``pbrmodels render``) once it is known."""
-    from pbrmodels import atomic
+    from pbrmodels.base import atomic
 
     def on_signal(signum, frame):
         signal.signal(signal.SIGINT, signal.SIG_IGN)

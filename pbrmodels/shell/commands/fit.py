@@ -90,9 +90,9 @@ def run(args) -> int:
     from pathlib import Path
 
     from pbrmodels.fits.cache import enable_jax_compilation_cache
-    from pbrmodels import limits
-    from pbrmodels.atomic import atomic_path, ensure_writable
-    from pbrmodels.errors import UserError
+    from pbrmodels.base import limits
+    from pbrmodels.base.atomic import atomic_path, ensure_writable
+    from pbrmodels.base.errors import UserError
     from pbrmodels.fits.fitting import FitWarning, check_has_lobe, check_model, fit
     from pbrmodels.fits.directions import sample_set
     from pbrmodels.fits.reference import is_merl, load_bsdf, merl_data, parse_reference, samples_cached
@@ -178,8 +178,8 @@ def _artefacts_note(artefacts: dict | None) -> str:
 def _image_space_options(args) -> dict | None:
     """The checked image-space options (None without ``--image-space`` or
     ``--reference-image``); image-space options without them are an error."""
-    from pbrmodels import limits
-    from pbrmodels.errors import UserError
+    from pbrmodels.base import limits
+    from pbrmodels.base.errors import UserError
     from pbrmodels.fits import image_space as isp
 
     given = [name for name in ("scene", "material", "steps", "spp", "resolution", "image_loss",
@@ -216,7 +216,7 @@ def _image_space_options(args) -> dict | None:
     out = ensure_outputs(args)
     target = None
     if args.reference_image:
-        from pbrmodels.exr import read_exr
+        from pbrmodels.images.exr import read_exr
 
         target = read_exr(args.reference_image)[0]
     options["reference_image"] = isp.check_inputs(
@@ -229,7 +229,7 @@ def _image_space_options(args) -> dict | None:
 
 def ensure_outputs(args):
     """Check that --out (and --plot) can be written; return --out as a Path."""
-    from pbrmodels.atomic import ensure_writable
+    from pbrmodels.base.atomic import ensure_writable
 
     if args.plot:
         ensure_writable(args.plot)
@@ -240,7 +240,7 @@ def _run_image_space(args, brdf_fit: dict | None, options: dict) -> int:
     """Refine ``brdf_fit`` (or the scene's material) in image space; write the JSON and plot."""
     from pathlib import Path
 
-    from pbrmodels.atomic import atomic_path
+    from pbrmodels.base.atomic import atomic_path
     from pbrmodels.fits.image_space import fit_image_space
 
     reference_image = options.pop("reference_image")

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import OpenEXR
 
-from pbrmodels.atomic import atomic_path
-from pbrmodels.errors import UserError, one_line
+from pbrmodels.base.atomic import atomic_path
+from pbrmodels.base.errors import UserError, one_line
 
 _CHANNELS = {1: "Y", 3: "RGB", 4: "RGBA"}
 

@@ -27,7 +27,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pbrmodels.errors import UserError
+from pbrmodels.base.errors import UserError
 
 _PARAMETER = re.compile(r"\$(\w+)")
 
@@ -152,14 +152,14 @@ def _resolve(name: str, here: Path, top_dir: Path, folders: list | tuple = ()) -
 def check_scene_integrators(path: str | os.PathLike, parameters: dict | None = None) -> None:
     """Refuse, in one line, an XML scene whose ``<integrator>`` elements (in
     the file or its ``<include>`` files, nested integrators too) set a count
-    that multiplies the work beyond :data:`pbrmodels.limits.INTEGRATOR_COUNTS`
+    that multiplies the work beyond :data:`pbrmodels.base.limits.INTEGRATOR_COUNTS`
     (``max_depth``, ``shading_samples`` ...), after ``$name`` substitution.
 
     Raises :class:`UserError` naming the file, the integrator, the
     parameter, the allowed range and the value. A file that cannot be read
     or parsed is left to Mitsuba's loader to report.
     """
-    from pbrmodels import limits
+    from pbrmodels.base import limits
 
     top = _absolute(path)
     given = {str(k): str(v) for k, v in (parameters or {}).items()}

@@ -1,11 +1,11 @@
 """Low-polygon meshes for the shading-mode scenes: UV spheres with shared
-vertices, per-vertex normals from :mod:`pbrmodels.normals`, as Mitsuba
+vertices, per-vertex normals from :mod:`pbrmodels.scenes.normals`, as Mitsuba
 meshes or PLY files.
 
 :func:`write_lowpoly_spheres` regenerates the PLY files that
 ``data/scenes/lowpoly_spheres.xml`` loads::
 
-    python -m pbrmodels.lowpoly data/scenes/meshes
+    python -m pbrmodels.scenes.lowpoly data/scenes/meshes
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from jaxtyping import Float, Int
 
-from pbrmodels.normals import vertex_normals
+from pbrmodels.scenes.normals import vertex_normals
 
 #: the spheres of ``lowpoly_spheres.xml``: file stem → (rings, segments)
 LOWPOLY_SPHERES = {
@@ -91,7 +91,7 @@ def write_ply(path, vertices, faces, normals=None) -> Path:
     face_block["n"] = 3
     face_block["i"] = faces
     path = Path(path)
-    from pbrmodels.atomic import atomic_path
+    from pbrmodels.base.atomic import atomic_path
 
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as out:

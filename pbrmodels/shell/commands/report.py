@@ -20,18 +20,18 @@ def add_arguments(parser):
     parser.add_argument("--measured", metavar="DIR",
                         help="add a section: every measured file in DIR (MERL *.binary, RGL-EPFL *.bsdf) in "
                              "the preview scene beside its fitted models, with ΔE2000")
-    from pbrmodels.commands._options import add_convergence_options, add_distribution_options
+    from pbrmodels.shell.commands._options import add_convergence_options, add_distribution_options
 
     add_convergence_options(parser)
     add_distribution_options(parser)
 
 
 def run(args) -> int:
-    from pbrmodels import limits
+    from pbrmodels.base import limits
     from pbrmodels.report import build_report
 
     args.seed = limits.seed(args.seed)
-    from pbrmodels.commands._options import check_convergence_options, check_distribution_options, executor
+    from pbrmodels.shell.commands._options import check_convergence_options, check_distribution_options, executor
 
     check_convergence_options(args)
     check_distribution_options(args)

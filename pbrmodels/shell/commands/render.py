@@ -1,7 +1,7 @@
 """``pbrmodels render [SCENE]``: a scene to a float32 EXR (+ PNG), or the material previews.
 
 With a SCENE (a Mitsuba XML file, or the name of a built-in scene of the
-scene library, see :mod:`pbrmodels.scene_library`) it renders one image
+scene library, see :mod:`pbrmodels.scenes.library`) it renders one image
 with the chosen integrator and writes ``--out FILE.exr`` (metadata in the
 header, AOV layers with ``--aovs``) and an sRGB PNG beside it. Without a
 SCENE it renders the material preview of every plugin beside its Mitsuba
@@ -23,7 +23,7 @@ PREVIEW_DEFAULTS = {"out": "out", "spp": 128, "resolution": (320, 240)}
 
 
 def add_arguments(parser):
-    from pbrmodels.commands._options import add_convergence_options, add_distribution_options
+    from pbrmodels.shell.commands._options import add_convergence_options, add_distribution_options
 
     parser.add_argument("scene", nargs="?", metavar="SCENE",
                         help="a Mitsuba XML file or a built-in scene name (cornell_box, multiple_lights, "
@@ -52,13 +52,13 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from pbrmodels.commands._options import check_convergence_options, check_distribution_options
+    from pbrmodels.shell.commands._options import check_convergence_options, check_distribution_options
 
     check_convergence_options(args)
     check_distribution_options(args)
-    from pbrmodels import limits
+    from pbrmodels.base import limits
 
-    # -- bad input fails here, before any file or folder is made (pbrmodels.limits)
+    # -- bad input fails here, before any file or folder is made (pbrmodels.base.limits)
     if args.spp is not None:
         args.spp = limits.spp(args.spp)
     args.seed = limits.seed(args.seed)
@@ -69,7 +69,7 @@ def run(args) -> int:
         _check_variant(args.variant)
     if args.scene is None:
         return _run_previews(args)
-    from pbrmodels.commands._options import executor
+    from pbrmodels.shell.commands._options import executor
 
     with executor(args) as ex:  # first, so that an unreachable scheduler fails within seconds
         return _run_scene(args, ex)
@@ -78,14 +78,14 @@ def run(args) -> int:
 def _check_variant(name: str) -> None:
     import mitsuba as mi
 
-    from pbrmodels.errors import UserError
+    from pbrmodels.base.errors import UserError
 
     if name not in mi.variants():
         raise UserError(f"unknown variant {name!r}; this Mitsuba has: {', '.join(mi.variants())}")
 
 
 def _run_previews(args) -> int:
-    from pbrmodels.errors import UserError
+    from pbrmodels.base.errors import UserError
     from pbrmodels.preview import render_previews
 
     for option in ("integrator", "aovs", "defines", "target_error", "max_spp", "max_time", "workers", "scheduler"):
@@ -104,10 +104,10 @@ def _run_previews(args) -> int:
 
 def parse_integrator(text: str):
     """``--integrator``: a JSON object (load_dict dictionary) inline or as
-    ``@file.json`` (:func:`pbrmodels.jsonarg.parse_json_argument`), or a
+    ``@file.json`` (:func:`pbrmodels.base.jsonarg.parse_json_argument`), or a
     plugin name / render label."""
-    from pbrmodels.errors import UserError
-    from pbrmodels.jsonarg import parse_json_argument
+    from pbrmodels.base.errors import UserError
+    from pbrmodels.base.jsonarg import parse_json_argument
 
     text = text.strip()
     if text.startswith(("{", "@")):
@@ -119,7 +119,7 @@ def parse_integrator(text: str):
 
 
 def parse_defines(defines: list[str]) -> dict:
-    from pbrmodels.errors import UserError
+    from pbrmodels.base.errors import UserError
 
     out = {}
     for item in defines:
@@ -132,7 +132,7 @@ def parse_defines(defines: list[str]) -> dict:
 
 def resolve_scene(args) -> dict:
     """What to render: {scene, name, label, integrator, spp, parameters, variant}."""
-    from pbrmodels.scene_library import find_manifest
+    from pbrmodels.scenes.library import find_manifest
 
     integrator = parse_integrator(args.integrator) if args.integrator else None
     parameters = parse_defines(args.defines)
@@ -162,8 +162,8 @@ def resolve_scene(args) -> dict:
 
 def check_scene_parameters(parameters: dict) -> None:
     """The XML parameters every built-in scene declares (``resx``, ``resy``,
-    ``spp``), bounded like ``--resolution`` and ``--spp`` (:mod:`pbrmodels.limits`)."""
-    from pbrmodels import limits
+    ``spp``), bounded like ``--resolution`` and ``--spp`` (:mod:`pbrmodels.base.limits`)."""
+    from pbrmodels.base import limits
 
     sides = {}
     for key in ("resx", "resy"):
@@ -177,11 +177,11 @@ def check_scene_parameters(parameters: dict) -> None:
 
 def _run_scene(args, ex) -> int:
     import pbrmodels
-    from pbrmodels.atomic import ensure_writable
-    from pbrmodels.errors import UserError
-    from pbrmodels.exr import write_exr
-    from pbrmodels.imaging import write_png
-    from pbrmodels.render import load_integrator, load_scene, render_converged, split_layers
+    from pbrmodels.base.atomic import ensure_writable
+    from pbrmodels.base.errors import UserError
+    from pbrmodels.images.exr import write_exr
+    from pbrmodels.images.imaging import write_png
+    from pbrmodels.rendering.render import load_integrator, load_scene, render_converged, split_layers
 
     job = resolve_scene(args)
     check_scene_parameters(job["parameters"])
@@ -222,8 +222,8 @@ def _run_scene(args, ex) -> int:
 
 
 def _structure_text(meta: dict) -> str:
-    """How a structured sampler's pattern was kept (:data:`pbrmodels.convergence.STRUCTURED_SAMPLERS`), if it was one."""
-    from pbrmodels.convergence import STRUCTURED_SAMPLERS
+    """How a structured sampler's pattern was kept (:data:`pbrmodels.rendering.convergence.STRUCTURED_SAMPLERS`), if it was one."""
+    from pbrmodels.rendering.convergence import STRUCTURED_SAMPLERS
 
     if meta.get("sampler") not in STRUCTURED_SAMPLERS.values():
         return ""

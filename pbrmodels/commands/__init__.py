@@ -1,1 +1,0 @@
-"""CLI subcommands (see :mod:`pbrmodels.cli`)."""

@@ -1,0 +1,4 @@
+"""Scenes: the built-in ``load_dict`` scenes (:mod:`~pbrmodels.scenes.builtin`), the scene library and its manifests (:mod:`~pbrmodels.scenes.library`), the files a scene needs (:mod:`~pbrmodels.scenes.files`), measured media, low-polygon spheres and vertex normals.
+
+Imports only :mod:`pbrmodels.base` (and :mod:`pbrmodels.datafiles`).
+"""
