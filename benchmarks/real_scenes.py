@@ -115,7 +115,7 @@ def _write(rows, totals, refused, failed, args):
     match = "".join(f" {m}" for m in args.match)
     return timing.write_table("real_scenes", ["scene", "plugins", "spp", "plain Mitsuba (s)", "pbrmodels render (s)",
                                               "ratio"], rows + [_total(rows, totals)],
-                              command=f"benchmarks/real_scenes.py --repeat {args.repeat}"
+                              command=f"python benchmarks/real_scenes.py --repeat {args.repeat}"
                                       + (f" --match{match}" if match else ""), note=note)
 
 

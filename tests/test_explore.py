@@ -26,6 +26,16 @@ def _directions(count: int, seed: int = 0):
     return d[0], d[1]
 
 
+@pytest.fixture(autouse=True)
+def _previews_end_with_their_test():
+    """Every preview thread a test started is stopped and joined when the test ends: a pass still
+    rendering while a later test switches Mitsuba's variant crashed the whole test process."""
+    yield
+    from pbrmodels.explore.preview import _stop_all
+
+    _stop_all()
+
+
 @pytest.fixture(scope="module")
 def explorer():
     from pbrmodels.explore.session import Explorer

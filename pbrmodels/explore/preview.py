@@ -124,6 +124,7 @@ class ProgressivePreview:
             if not self._current(job):
                 return
             with self.lock:
+                activate(self.variant)  # a fit or another caller may have switched variants since the load
                 for name, scene in scenes.items():
                     image, _ = render_scene(scene, spp=spp, seed=index)
                     sums[name].add(image[..., :3], spp)
