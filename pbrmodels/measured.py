@@ -79,6 +79,14 @@ NUMPY_OPS = types.SimpleNamespace(sqrt=np.sqrt, atan2=np.arctan2, select=np.wher
                                   fmax=np.fmax, fmin=np.fmin)
 
 
+def _require_file(path: Path, name: str, kind: str) -> None:
+    """:class:`UserError` naming the file (``name``) if ``path`` is missing or a folder rather than ``kind``."""
+    if not path.exists():
+        raise UserError(f"{name}: no such file")
+    if path.is_dir():
+        raise UserError(f"{name} is a folder, not {kind}")
+
+
 def drjit_ops():
     """The same namespace as :data:`NUMPY_OPS` for Dr.Jit arrays (imports Dr.Jit)."""
     import drjit as dr
@@ -143,10 +151,7 @@ def read_merl(path: str | os.PathLike) -> MerlData:
     """
     path = Path(path)
     name = f"MERL file {str(path)!r}"
-    if not path.exists():
-        raise UserError(f"{name}: no such file")
-    if path.is_dir():
-        raise UserError(f"{name} is a folder, not a MERL .binary file")
+    _require_file(path, name, "a MERL .binary file")
     try:
         size = path.stat().st_size
         # a file of the wrong size is refused from its header alone, without reading it all
@@ -590,10 +595,7 @@ def read_rgl_header(path: str | os.PathLike) -> RglHeader:
 
     path = Path(path)
     name = f"RGL file {str(path)!r}"
-    if not path.exists():
-        raise UserError(f"{name}: no such file")
-    if path.is_dir():
-        raise UserError(f"{name} is a folder, not an RGL-EPFL .bsdf file")
+    _require_file(path, name, "an RGL-EPFL .bsdf file")
     try:
         size = path.stat().st_size
         with path.open("rb") as file:
