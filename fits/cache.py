@@ -12,6 +12,7 @@ unreadable or mismatched file counts as a miss and is overwritten.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -36,6 +37,7 @@ def reference_key(reference: dict, variant: str, sample_set: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
+@functools.lru_cache(maxsize=None)
 def _mitsuba_version() -> str:
     """Mitsuba's version without importing it (its import costs ~0.2 s)."""
     from importlib.metadata import PackageNotFoundError, version
@@ -49,14 +51,23 @@ def _mitsuba_version() -> str:
 
 
 def load(key: str, count: int) -> np.ndarray | None:
-    """The cached (count, 3) samples for ``key``, or ``None``."""
+    """The cached (count, 3) samples for ``key``, or ``None``. A file read
+    before in this process, unchanged since (same size and modification
+    time), is not read again: a sweep asks for each reference's samples
+    once per model."""
     path = cache_dir() / f"{key}.npz"
     try:
-        with np.load(path) as data:
-            f = data["f"]
+        stat = path.stat()
+        f = _read(str(path), stat.st_mtime_ns, stat.st_size)
     except (OSError, KeyError, ValueError):
         return None
-    return f.astype(np.float64) if f.shape == (count, 3) else None
+    return f.copy() if f.shape == (count, 3) else None
+
+
+@functools.lru_cache(maxsize=1024)
+def _read(path: str, mtime_ns: int, size: int) -> np.ndarray:
+    with np.load(path) as data:
+        return data["f"].astype(np.float64)
 
 
 def store(key: str, f: np.ndarray, reference: dict, variant: str, sample_set: str) -> None:

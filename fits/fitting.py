@@ -48,6 +48,26 @@ def check_has_lobe(bsdf, reference: dict) -> None:
                         "or roughplastic")
 
 
+def check_lobes(references: list[dict], directions: DirectionSet, variant: str = DEFAULT_VARIANT) -> None:
+    """:func:`check_has_lobe` for every reference that is not a MERL table
+    and whose samples on ``directions`` are not cached: cached samples (not
+    all zero) were taken from a BSDF that loaded and has a lobe, so a warm
+    run does not load every reference into Mitsuba again to ask."""
+    for reference in references:
+        if not is_merl(reference) and not samples_cached(reference, directions, variant):
+            check_has_lobe(load_bsdf(reference, variant), reference)
+
+
+def references_directions(references: list[dict], sample_set: str | None = None,
+                          max_theta_deg: float = MAX_THETA_DEG) -> DirectionSet:
+    """The sample set a fit of ``references`` uses: ``sample_set`` by name,
+    else ``"measured"`` (the MERL table's own bins) when every reference is
+    a ``merl`` file and ``"default"`` otherwise."""
+    if sample_set is None:
+        sample_set = "measured" if references and all(is_merl(r) for r in references) else "default"
+    return named_sample_set(sample_set, max_theta_deg)
+
+
 def check_model(model: str) -> str:
     if model not in MODEL_NAMES:
         raise UserError(f"unknown model {model!r}; choose from {', '.join(MODEL_NAMES)}")
@@ -159,18 +179,13 @@ def fit_references(model: str, references: list[dict], *, loss: str = "ngan",
         raise UserError(f"max_theta_deg must be in (0, 90], got {max_theta_deg}")
     references = [check_reference(r) for r in references]
     if directions is None:
-        if sample_set is None:
-            sample_set = "measured" if references and all(is_merl(r) for r in references) else "default"
-        directions = named_sample_set(sample_set, max_theta_deg)
+        directions = references_directions(references, sample_set, max_theta_deg)
 
     # -- sample every reference, find its Fresnel term ------------------------
     sampled, groups = [], {}
     for index, reference in enumerate(references):
         start = time.perf_counter()
-        # A delta BSDF (dielectric, conductor, null): one line, not a reshape error. Cached
-        # samples (not all zero) were taken from a BSDF that loaded and has a lobe.
-        if not is_merl(reference) and not samples_cached(reference, directions, variant):
-            check_has_lobe(load_bsdf(reference, variant), reference)
+        check_lobes([reference], directions, variant)  # a delta BSDF: one line, not a reshape error
         rho, artefacts = reference_samples(reference, directions, variant, max_theta_deg)  # measured: treated
         fresnel = reference_fresnel(reference, variant) if model == "torrance_sparrow" else None
         if not np.any(np.all(np.isfinite(rho), axis=1) & shared_inside(directions, max_theta_deg)):

@@ -75,6 +75,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+import functools as _functools
 import importlib as _importlib
 import warnings as _warnings
 
@@ -182,12 +183,20 @@ def versions() -> dict[str, str]:
     dict of str to str
         Distribution name → version (``"missing"`` if not installed).
     """
+    return dict(_versions())
+
+
+@_functools.lru_cache(maxsize=None)
+def _versions() -> tuple:
+    """:func:`versions` read once per process: reading a distribution's
+    metadata parses its METADATA file (about 1.5 ms each, 12 ms per call,
+    6 s of a 512-fit sweep that records them for every fit)."""
     from importlib.metadata import PackageNotFoundError, version
 
-    out = {"pbrmodels": __version__}
+    out = [("pbrmodels", __version__)]
     for dist in ("mitsuba", "drjit", "numpy", "jax", "optimistix", "colour-science", "OpenEXR"):
         try:
-            out[dist] = version(dist)
+            out.append((dist, version(dist)))
         except PackageNotFoundError:
-            out[dist] = "missing"
-    return out
+            out.append((dist, "missing"))
+    return tuple(out)

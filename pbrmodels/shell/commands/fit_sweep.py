@@ -28,14 +28,17 @@ def add_arguments(parser):
 
 def check_lobes(config: dict) -> None:
     """Every reference of the grid has a lobe to fit (one line before the
-    progress bar, not an error half way through the sweep)."""
-    from pbrmodels.fits.fitting import check_has_lobe
-    from pbrmodels.fits.reference import is_merl, load_bsdf
+    progress bar, not an error half way through the sweep); references
+    whose samples are cached passed this check when they were sampled."""
+    from pbrmodels.fits import fitting
+    from pbrmodels.fits.reference import DEFAULT_VARIANT
+    from pbrmodels.fits.solve import MAX_THETA_DEG
     from pbrmodels.fits.sweep import expand_references
 
-    for reference in expand_references(config["references"]):
-        if not is_merl(reference):
-            check_has_lobe(load_bsdf(reference), reference)
+    references = expand_references(config["references"])
+    directions = fitting.references_directions(references, config.get("sample_set"),
+                                               config.get("max_theta_deg", MAX_THETA_DEG))
+    fitting.check_lobes(references, directions, config.get("variant", DEFAULT_VARIANT))
 
 
 def run(args) -> int:
