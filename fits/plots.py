@@ -144,7 +144,8 @@ def plot_sweep(rows: list[dict], folder) -> list[str]:
         ax.set(yscale="log", ylabel=f"fitted {model} n", title=model)
         _alpha_axis(ax)
         ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
+    # Fixed margins, not tight_layout: its extra draw of every tick label was a third of the plots' time.
+    fig.subplots_adjust(left=0.065, right=0.99, bottom=0.115, top=0.93, wspace=0.18)
     _save(fig, folder / "n_vs_alpha.png")
 
     fig, ax = plt.subplots(figsize=(5.8, 4.4))
@@ -153,11 +154,12 @@ def plot_sweep(rows: list[dict], folder) -> list[str]:
     ax.set(yscale="log", ylabel="fitted Torrance–Sparrow m", title="torrance_sparrow")
     _alpha_axis(ax)
     ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.165, right=0.975, bottom=0.115, top=0.93)
     _save(fig, folder / "m_vs_alpha.png")
 
     models = [m for m in ("lambert", "phong", "blinnphong", "torrance_sparrow") if any(r["model"] == m for r in rows)]
-    fig, axes = plt.subplots(1, len(models), figsize=(3.4 * len(models) + 1.6, 3.6), sharey=True, squeeze=False)
+    width = 3.4 * len(models) + 1.6
+    fig, axes = plt.subplots(1, len(models), figsize=(width, 3.6), sharey=True, squeeze=False)
     for ax, model in zip(axes[0], models):
         _draw_series(ax, _series(rows, model, "rms_fitted"), colours)
         ax.set(yscale="log", title=model)
@@ -165,7 +167,7 @@ def plot_sweep(rows: list[dict], folder) -> list[str]:
     axes[0][0].set_ylabel("relative RMS error of f cos θo\n(directions the loss saw)")
     handles, labels = axes[0][-1].get_legend_handles_labels()
     fig.legend(handles, labels, fontsize=6, loc="center right")
-    fig.tight_layout(rect=(0, 0, 1 - 1.5 / (3.4 * len(models) + 1.6), 1))
+    fig.subplots_adjust(left=0.85 / width, right=1 - 1.6 / width, bottom=0.14, top=0.92, wspace=0.08)
     _save(fig, folder / "error_vs_alpha.png")
     return ["n_vs_alpha.png", "m_vs_alpha.png", "error_vs_alpha.png"]
 
