@@ -109,12 +109,16 @@ def levenberg_marquardt(linearize: Callable, x0, *, max_steps: int = 100, xtol: 
         steps: jax.Array
         done: jax.Array
         converged: jax.Array
+        first: jax.Array
 
     def gradient_small(eq):
         return jnp.max(jnp.abs(eq.gradient)) <= gtol * eq.cost
 
     def body(s: State) -> State:
-        delta = _damped_step(s.equations, s.u)
+        # The first iteration linearizes at x0 (no step): one copy of the pass in the
+        # program, not two, which is a quarter less to trace and compile.
+        equations_in = jax.tree.map(lambda a: jnp.where(s.first, jnp.ones_like(a), a), s.equations)
+        delta = jnp.where(s.first, 0.0, _damped_step(equations_in, s.u))
         x_new = s.x + delta
         trial = linearize(x_new)
         g, H = s.equations.gradient, s.equations.hessian
@@ -126,21 +130,24 @@ def levenberg_marquardt(linearize: Callable, x0, *, max_steps: int = 100, xtol: 
         small_step = jnp.all(jnp.abs(delta) <= xtol * (jnp.abs(s.x) + xtol))
         small_gain = (predicted >= 0) & (predicted <= ftol * s.equations.cost)
         x = jnp.where(accept, x_new, s.x)
-        equations = jax.tree.map(lambda new, old: jnp.where(accept, new, old), trial, s.equations)
+        equations = jax.tree.map(lambda new, old: jnp.where(accept | s.first, new, old), trial, s.equations)
         u = jnp.where(accept, s.u * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), s.u * s.v)
         v = jnp.where(accept, 2.0, 2.0 * s.v)
         converged = (accept & (small_step | small_gain | gradient_small(equations))) | (
             ~accept & finite & (small_step | small_gain))
         stuck = u > MAX_DAMPING
-        return State(x, equations, u, v, s.steps + 1, converged | stuck, converged)
+        at_minimum = gradient_small(trial)
+        return State(jnp.where(s.first, s.x, x), equations, jnp.where(s.first, s.u, u), jnp.where(s.first, s.v, v),
+                     jnp.where(s.first, s.steps, s.steps + 1), jnp.where(s.first, at_minimum, converged | stuck),
+                     jnp.where(s.first, at_minimum, converged), jnp.asarray(False))
 
     def cond(s: State):
-        return (~s.done) & (s.steps < max_steps)
+        return s.first | ((~s.done) & (s.steps < max_steps))
 
-    equations = linearize(x0)
     dtype = x0.dtype
-    at_minimum = gradient_small(equations)
-    state = State(x0, equations, jnp.asarray(INITIAL_DAMPING, dtype), jnp.asarray(2.0, dtype),
-                  jnp.asarray(0), at_minimum, at_minimum)
+    k = x0.shape[0]
+    blank = NormalEquations(jnp.asarray(0.0, dtype), jnp.zeros(k, dtype), jnp.zeros((k, k), dtype))
+    state = State(x0, blank, jnp.asarray(INITIAL_DAMPING, dtype), jnp.asarray(2.0, dtype),
+                  jnp.asarray(0), jnp.asarray(False), jnp.asarray(False), jnp.asarray(True))
     state = jax.lax.while_loop(cond, body, state)
     return Result(state.x, state.equations.cost, state.converged, state.steps, state.steps + 1)

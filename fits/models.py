@@ -45,6 +45,10 @@ _LOG_ZERO = -1e30
 MODEL_NAMES = tuple(MODELS)
 #: Fresnel modes of a Torrance–Sparrow fit.
 FRESNEL_MODES = ("conductor", "dielectric", "F0", "eta")
+#: The solver's own mode: the reference's Fresnel term as per-pair data F(V·H) (N, C), what a
+#: ``conductor`` or ``dielectric`` fit becomes inside :func:`pbrmodels.fits.solve.solve`, so that
+#: one compiled solver serves both.
+FIXED = "fixed"
 #: Starting values of fitted Fresnel parameters: F0 ≈ 0.73 (between glass
 #: and gold) and eta = 1.5.
 _LOGIT_F0_START, _LOG_ETA_START = 1.0, -0.6931471805599453
@@ -62,7 +66,7 @@ class FitModel:
             raise ValueError(f"unknown model {self.name!r}; choose from {', '.join(MODEL_NAMES)}")
         if (self.name == "torrance_sparrow") != (self.fresnel is not None):
             raise ValueError("a Fresnel mode is given for torrance_sparrow and only for it")
-        if self.fresnel is not None and self.fresnel not in FRESNEL_MODES:
+        if self.fresnel is not None and self.fresnel not in (*FRESNEL_MODES, FIXED):
             raise ValueError(f"unknown Fresnel mode {self.fresnel!r}; choose from {', '.join(FRESNEL_MODES)}")
 
     @property
@@ -114,6 +118,8 @@ class FitModel:
             return lambda c: fresnel_conductor(c[..., None], fresnel_data["eta"], fresnel_data["k"])
         if self.fresnel == "dielectric":
             return lambda c: fresnel_dielectric(c[..., None], fresnel_data["eta"])
+        if self.fresnel == FIXED:
+            return lambda c: fresnel_data["F"]  # evaluated on the pairs the data were made for
         if self.fresnel == "F0":
             return lambda c: fresnel_schlick(c[..., None], p["F0"])
         return lambda c: fresnel_dielectric(c[..., None], p["eta"][..., None])
@@ -159,9 +165,38 @@ class FitModel:
         front = (wi[..., 2] > 0) & (wo[..., 2] > 0)
         denom = jnp.where(front, 4.0 * wo[..., 2] * wi[..., 2], 1.0)
         out = {"theta_h": theta_of(h), "shadowing": vgroove_G(wi, wo, h) / denom, "cos_vh": vh}
-        if self.fresnel in ("conductor", "dielectric"):
+        if self.fresnel in ("conductor", "dielectric", FIXED):
             out["F"] = self.fresnel_fn({}, fresnel_data)(vh)
+        if self.fresnel == "F0":
+            out["schlick"] = fresnel_schlick(vh, 0.0)  # (1 − cos V·H)^5: F = F0 (1 − it) + it
         return out
+
+    @property
+    def has_lobe_terms(self) -> bool:
+        """Whether :meth:`lobe_terms` applies: the lobe is a per-channel
+        mix of grey terms (Phong, Blinn-Phong, Torrance–Sparrow with a
+        fitted Schlick F0); not where its colour is per-pair data (a fixed
+        Fresnel term) or nonlinear in an unknown (a fitted eta)."""
+        return self.name in ("phong", "blinnphong") or self.fresnel == "F0"
+
+    def lobe_terms(self, p, geometry):
+        """The lobe's grey terms T (N, q), functions of the shape (n or m)
+        alone: lobe = T · :meth:`lobe_mix` ᵀ. Phong, Blinn-Phong: T = the
+        lobe; Torrance–Sparrow with Schlick's F0, F = F0 (1 − s) + s with
+        s = (1 − cos V·H)^5: T = (S (1 − s), S s), S = D G / (4 (N·L)(N·V))."""
+        if self.name in ("phong", "blinnphong"):
+            return self.lobe(p, geometry)
+        shape = gaussian_D(geometry["theta_h"], p["m"]) * geometry["shadowing"]
+        s = geometry["schlick"]
+        return jnp.stack([shape * (1.0 - s), shape * s], axis=-1)
+
+    def lobe_mix(self, p):
+        """The lobe's channels as combinations of :meth:`lobe_terms`, (C, q),
+        functions of the unknowns other than the shape: (1, 1) of ones for
+        the grey lobes, (F0_c, 1) per channel for a fitted Schlick F0."""
+        if self.name in ("phong", "blinnphong"):
+            return jnp.ones((1, 1))
+        return jnp.stack([p["F0"], jnp.ones_like(p["F0"])], axis=-1)
 
     def lobe(self, p, geometry):
         """The lobe (ks = 1) at nonlinear parameters ``p`` from :meth:`geometry`:
@@ -173,6 +208,8 @@ class FitModel:
         if self.name == "blinnphong":
             n = p["n"]
             return (blinn_phong_normalization(n) * jnp.exp(n * geometry["log_x"]))[..., None]
+        if self.fresnel == "F0":
+            return self.lobe_terms(p, geometry) @ self.lobe_mix(p).T
         shape = (gaussian_D(geometry["theta_h"], p["m"]) * geometry["shadowing"])[..., None]
         if "F" in geometry:
             return shape * geometry["F"]

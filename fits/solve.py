@@ -65,7 +65,8 @@ from jax.flatten_util import ravel_pytree
 from pbrmodels.fits import executables, lm
 from pbrmodels.fits.directions import DirectionSet
 from pbrmodels.fits.losses import LOSSES
-from pbrmodels.fits.models import FitModel
+from pbrmodels.fits.models import FIXED, FitModel
+from pbrmodels.reference import half_vector
 
 #: References per compiled batch. One: measured on the default set (2 cores),
 #: vmapped batches of 4 took 1.3–4 times longer per fit than one at a time
@@ -89,7 +90,7 @@ N_STARTS = 2
 #: Trial steps per LM run at most.
 MAX_STEPS = 100
 #: Pairs per chunk of a pass over the data (at most).
-PASS_CHUNK = 8192
+PASS_CHUNK = 65536
 #: Gauss–Newton steps of the kd, ks projection under the log loss.
 LOG_ITERATIONS = 3
 #: Ngan et al. (2005) leave out directions beyond 80° from the fit.
@@ -304,11 +305,49 @@ def projected_data(model: FitModel, problem, shared):
     return chunked(data), jnp.sum(W[:, None] * y * y, axis=0)
 
 
+def weighted_sums(W, u, rho):
+    """G = Σ W u uᵀ (C, m, m) and P = Σ W u ρ (3, m) of per-pair features
+    u (N, C, m), C = 1 (grey) or 3, against ρ (N, 3): per channel one
+    matrix product (W u)ᵀ [u, ρ], run by XLA on every core (sums of
+    products, one per entry, took three times as long on this data)."""
+    C, m = u.shape[1:]
+    if C == 1:
+        v = u[:, 0]
+        M = (W[:, None] * v).T @ jnp.concatenate([v, rho], axis=-1)   # (m, m + 3)
+        return M[None, :, :m], M[:, m:].T
+    G, P = [], []
+    for c in range(C):
+        v = u[:, c]
+        M = (W[:, None] * v).T @ jnp.concatenate([v, rho[:, c:c + 1]], axis=-1)
+        G.append(M[:, :m])
+        P.append(M[:, m])
+    return jnp.stack(G), jnp.stack(P)
+
+
+def _scan_sums(sums, data):
+    """``sums(chunk)`` added over the chunks of ``data`` (``lax.scan``)."""
+    def add(total, chunk):
+        return jax.tree.map(jnp.add, total, sums(chunk)), None
+
+    start = sums(jax.tree.map(lambda a: a[0], data))
+    if jax.tree.leaves(data)[0].shape[0] == 1:
+        return start
+    return jax.lax.scan(add, start, jax.tree.map(lambda a: a[1:], data))[0]
+
+
 def projected_sums(model: FitModel, unravel, x, data, derivatives: bool):
     """One pass over the data at flat unknowns ``x``: with the per-pair
     features u = (1/π, b, ∂b/∂x₁ … ∂b/∂x_k) (b the lobe; the derivatives
     when ``derivatives``), the weighted Gram matrix G = Σ W u uᵀ (Cb, m, m)
-    and the moments P = Σ W u ρ (3, m), chunk by chunk."""
+    and the moments P = Σ W u ρ (3, m), chunk by chunk.
+
+    Where the lobe is a mix of grey terms (:meth:`FitModel.lobe_terms
+    <pbrmodels.fits.models.FitModel.lobe_terms>`), the pass sums only the
+    grey features v = (1/π, T, ∂T/∂shape) and u = L v follows per channel
+    (:func:`_mixed_sums`): for a fitted Schlick F0, 15 + 15 sums per pair
+    instead of 3 × 21 + 18."""
+    if model.has_lobe_terms:
+        return _mixed_sums(model, unravel, x, data, derivatives)
 
     def lobe(z, geometry):
         return model.lobe(model.constrain(unravel(z)), geometry)
@@ -323,19 +362,64 @@ def projected_sums(model: FitModel, unravel, x, data, derivatives: bool):
         else:
             b = lobe(x, geometry)
             u = jnp.stack([jnp.full_like(b, 1.0 / jnp.pi), b], axis=-1)
-        Wu = chunk["W"][:, None, None] * u
-        return jnp.einsum("nci,ncj->cij", Wu, u), jnp.sum(Wu * chunk["rho"][:, :, None], axis=0)
+        return weighted_sums(chunk["W"], u, chunk["rho"])
 
-    def add(total, chunk):
-        G, P = sums(chunk)
-        return (total[0] + G, total[1] + P), None
+    return _scan_sums(sums, data)
 
-    first = jax.tree.map(lambda a: a[0], data)
-    start = sums(first)
-    if jax.tree.leaves(data)[0].shape[0] == 1:
-        return start
-    rest = jax.tree.map(lambda a: a[1:], data)
-    return jax.lax.scan(add, start, rest)[0]
+
+def shape_index(model: FitModel) -> int:
+    """Where the shape unknown (``log_n`` or ``log_m``) sits in the flat unknowns."""
+    marked = {k: np.full(np.shape(v), 1.0 if k == f"log_{model.shape}" else 0.0)
+              for k, v in model.initial(1.0, np.float64).items()}
+    flat = np.concatenate([np.ravel(leaf) for leaf in jax.tree_util.tree_leaves(marked)])  # ravel_pytree's order
+    return int(np.argmax(flat))
+
+
+def _mixed_sums(model: FitModel, unravel, x, data, derivatives: bool):
+    """:func:`projected_sums` of a lobe b_c = Σ_j M_cj T_j: T (N, q) the
+    grey :meth:`~pbrmodels.fits.models.FitModel.lobe_terms` (functions of
+    the shape unknown s alone), M (C, q) the
+    :meth:`~pbrmodels.fits.models.FitModel.lobe_mix` (of the other
+    unknowns). Per channel u_c = L_c v with v = (1/π, T, ∂T/∂s) and rows
+    of L_c: (1, 0, 0) for 1/π, (0, M_c, 0) for b_c, and
+    (0, ∂M_c/∂xᵢ, M_c δ_is) for ∂b_c/∂xᵢ; so G_c = L_c Gᵥ L_cᵀ and
+    P_c = L_c Pᵥ,c from the sums of the grey features alone."""
+    s = shape_index(model)
+    e = jnp.zeros_like(x).at[s].set(1.0)
+
+    def terms(z, geometry):
+        return model.lobe_terms(model.constrain(unravel(z)), geometry)
+
+    def sums(chunk):
+        geometry = chunk["geometry"]
+        if derivatives:
+            T, dT = jax.jvp(lambda z: terms(z, geometry), (x,), (e,))
+            v = jnp.concatenate([jnp.full_like(T[:, :1], 1.0 / jnp.pi), T, dT], axis=-1)
+        else:
+            T = terms(x, geometry)
+            v = jnp.concatenate([jnp.full_like(T[:, :1], 1.0 / jnp.pi), T], axis=-1)
+        return weighted_sums(chunk["W"], v[:, None, :], chunk["rho"])
+
+    Gv, Pv = _scan_sums(sums, data)          # (1, a, a), (3, a)
+
+    def mix(z):
+        return model.lobe_mix(model.constrain(unravel(z)))
+
+    M = mix(x)                               # (C, q)
+    C, q = M.shape
+    zeros = jnp.zeros((C, q), x.dtype)
+    first = jnp.zeros((C, 1), x.dtype)
+    diffuse = jnp.concatenate([jnp.ones((C, 1), x.dtype), zeros] + ([zeros] if derivatives else []), axis=-1)
+    lobe = jnp.concatenate([first, M] + ([zeros] if derivatives else []), axis=-1)
+    rows = [diffuse, lobe]
+    if derivatives:
+        dM = jax.jacfwd(mix)(x)              # (C, q, k)
+        rows += [jnp.concatenate([first, dM[:, :, i], M * (1.0 if i == s else 0.0)], axis=-1)
+                 for i in range(x.shape[0])]
+    L = jnp.stack(rows, axis=1)              # (C, m, a)
+    G = jnp.einsum("cia,ab,cjb->cij", L, Gv[0], L)
+    P = jnp.einsum("cia,ca->ci", jnp.broadcast_to(L, (3, *L.shape[1:])), Pv)
+    return G, P
 
 
 def _coefficients(A11, A12, A22, B1, B2, fixed_ks: bool, total):
@@ -559,6 +643,9 @@ def batch_solver(model: FitModel, loss: str, conserve_energy: bool = False, max_
                 "rms_fitted": rms_fit, "max_fitted": worst_fit,
                 "starts": starts, "start_losses": start_losses, "start_ok": start_ok}
 
+    # vmapped even over one reference: the batched matrix products of a pass then run
+    # through XLA's fused CPU kernels, about twice as fast per fit (measured) as the
+    # unbatched program, which also traces and compiles faster.
     return jax.jit(jax.vmap(one, in_axes=(0, None)))
 
 
@@ -639,6 +726,25 @@ def _rounded(value) -> float:
     return round(value, 4) if np.isfinite(value) else float("nan")
 
 
+def solver_model(model: FitModel, fresnels: list[dict], directions: DirectionSet,
+                 pairs: int) -> tuple[FitModel, list[dict]]:
+    """The model a solver is compiled for, and its Fresnel data: a
+    ``conductor`` or ``dielectric`` Torrance–Sparrow fit borrows the
+    reference's term, which enters the solver as data F(V·H) per pair
+    (the :data:`~pbrmodels.fits.models.FIXED` mode) evaluated here on the
+    ``pairs`` padded pairs, so that one compiled solver serves both kinds;
+    any other model as it is."""
+    if model.fresnel not in ("conductor", "dielectric"):
+        return model, fresnels
+    with jax.enable_x64(True):
+        wi, wo = (jnp.asarray(_padded(a, pairs, zero=False), dtype=jnp.float64) for a in (directions.wi, directions.wo))
+        h = half_vector(wi, wo)
+        cos_vh = jnp.sum(wi * h, axis=-1)
+        fixed = [{"F": np.asarray(model.fresnel_fn({}, jax.tree.map(jnp.asarray, data))(cos_vh))}
+                 for data in fresnels]
+    return FitModel(model.name, FIXED), fixed
+
+
 def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: DirectionSet, *,
           loss: str = "ngan", max_theta_deg: float = MAX_THETA_DEG, conserve_energy: bool = False,
           chunk: int | None = None, progress=None) -> list[Solution]:
@@ -660,6 +766,7 @@ def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: D
         raise ValueError(f"max_theta_deg must be in (0, 90], got {max_theta_deg}")
     count = len(rhos)
     pairs = -(-len(directions) // PAIR_BUCKET) * PAIR_BUCKET
+    model, fresnels = solver_model(model, fresnels, directions, pairs)
     # Samples that are NaN (not measured) get zero weight through a mask.
     masks = [np.all(np.isfinite(np.asarray(r)), axis=1) for r in rhos]
     rhos = [_padded(np.where(m[:, None], np.asarray(r), 0.0), pairs, zero=False) for r, m in zip(rhos, masks)]
