@@ -185,6 +185,7 @@ def lm_runs(model):
     ``projected`` / ``residual`` LM runs, one ``linearize`` / ``cost`` pass of
     the projected problem, and the pipeline's residual vector."""
     import jax
+    import jax.numpy as jnp
 
     from pbrmodels.fits import lm
     from pbrmodels.fits.solve import make_residuals, projected_problem, residual_problem
@@ -199,9 +200,22 @@ def lm_runs(model):
     def by_residuals(problem, shared, x0):
         return lm.levenberg_marquardt(residual_problem(model, "ngan", problem, shared)[0], x0)
 
+    def repeated(which: int, count: int):
+        """``count`` passes (linearize: 0, cost only: 1) at nearby points, the data prepared once."""
+        def run(problem, shared, x):
+            function = projected_problem(model, problem, shared)[which]
+
+            def body(i, total):
+                out = function(x * (1.0 + 1e-6 * i))  # a new point each time: nothing is hoisted
+                return total + sum(jnp.sum(leaf) for leaf in jax.tree.leaves(out))
+
+            return jax.lax.fori_loop(0, count, body, 0.0)
+
+        return jax.jit(run)
+
     return {"projected": jax.jit(projected), "residual": jax.jit(by_residuals),
-            "linearize": jax.jit(lambda p, s, x: projected_problem(model, p, s)[0](x)),
-            "cost": jax.jit(lambda p, s, x: projected_problem(model, p, s)[1](x)),
+            "linearize": {count: repeated(0, count) for count in (1, PASS_LOOP + 1)},
+            "cost": {count: repeated(1, count) for count in (1, PASS_LOOP + 1)},
             "residuals": jax.jit(lambda p, s, x: residuals(unravel(x), (p, s)))}
 
 
@@ -226,6 +240,17 @@ def scipy_fit(residual, x0):
 def pass_seconds(run, *args, repeats: int = 5) -> float:
     run(*args)
     return best_of(lambda: run(*args), repeats)[0]
+
+
+#: A pass is timed as the difference of 1 + PASS_LOOP passes and 1, divided by PASS_LOOP.
+PASS_LOOP = 10
+
+
+def loop_pass_seconds(runs: dict, *args, repeats: int = 3) -> float:
+    """Seconds of one pass inside a loop (as in an LM run): the data prepared
+    once (geometry, weights, chunks), then passes at nearby points."""
+    one, more = (x64(runs[k]) for k in (1, PASS_LOOP + 1))
+    return max(0.0, pass_seconds(more, *args, repeats=repeats) - pass_seconds(one, *args, repeats=repeats)) / PASS_LOOP
 
 
 # --------------------------------------------------------------------------
@@ -272,7 +297,8 @@ def measured_case(repeats: int) -> None:
                   "(linear: no LM, kd by projection)")
             rows.append([name, f"{timing.median(times['pipeline']):.2f} s", "no LM", "", "", "", "", "", ""])
             continue
-        runs = {k: x64(f) for k, f in lm_runs(model).items()}
+        lm_runs_raw = lm_runs(model)
+        runs = {k: x64(f) for k, f in lm_runs_raw.items() if callable(f)}
         with jax.enable_x64(True):
             shared = device_shared(shared_np)
             problem = {"rho": jnp.asarray(rho), "fresnel": {}, "mask": jnp.ones(len(d))}
@@ -288,8 +314,8 @@ def measured_case(repeats: int) -> None:
         times = timing.alternate(candidates, repeats)
         out = timing.alternate.results
         t = {k: timing.median(v) for k, v in times.items()}
-        t_lin = pass_seconds(runs["linearize"], problem, shared, x0)
-        t_cost = pass_seconds(runs["cost"], problem, shared, x0)
+        t_lin = loop_pass_seconds(lm_runs_raw["linearize"], problem, shared, x0)
+        t_cost = loop_pass_seconds(lm_runs_raw["cost"], problem, shared, x0)
         t_res = pass_seconds(runs["residuals"], problem, shared, x0)
         shape = model.shape
         lm_value = float(np.exp(np.asarray(out["lm"].x)[0]))
@@ -348,7 +374,7 @@ def sweep_parts(whole: bool = True) -> None:
     from pbrmodels.fits.directions import sample_set
     from pbrmodels.fits.fitting import _fit_model, fresnel_data
     from pbrmodels.fits.reference import reference_fresnel, sample_reference
-    from pbrmodels.fits.solve import CHUNK, MAX_STEPS, PAIR_BUCKET, _padded, batch_solver, shared_data, solve
+    from pbrmodels.fits.solve import CHUNK, MAX_STEPS, PAIR_BUCKET, _padded, batch_solver, shared_data, solve, solver_model
     from pbrmodels.fits.sweep import expand_references
 
     pbrmodels.set_variant("llvm_ad_rgb")
@@ -363,6 +389,12 @@ def sweep_parts(whole: bool = True) -> None:
             fresnel = reference_fresnel(reference) if model == "torrance_sparrow" else None
             fit_model, _ = _fit_model(model, fresnel.kind if fresnel else "none", None)
             groups.setdefault(fit_model, []).append((i, fresnel_data(fit_model, fresnel)))
+    # as solve() compiles them: conductor and dielectric share the solver of per-pair Fresnel data
+    solvers = {}
+    for fit_model, members in groups.items():
+        compiled_model, data = solver_model(fit_model, [m[1] for m in members], d, pairs)
+        solvers.setdefault(compiled_model, []).extend(zip([m[0] for m in members], data))
+    groups = solvers
     print(f"default sweep: {len(references)} references × {len(config['models'])} models, {len(d)} pairs "
           f"(padded to {pairs}), batches of {CHUNK}; {len(groups)} solvers; {timing.load()}")
     totals = {"trace": 0.0, "lower": 0.0, "compile": 0.0, "fit": 0.0}
@@ -399,7 +431,8 @@ def sweep_parts(whole: bool = True) -> None:
         totals = {k: totals[k] + parts[k] for k in totals}
         steps = statistics.median(s.steps for s in solutions)
         passes = statistics.median(s.passes for s in solutions)
-        label = fit_model.name + (f" ({fit_model.fresnel})" if fit_model.fresnel else "")
+        label = fit_model.name + {None: "", "fixed": " (the reference's F: conductor, dielectric)"}.get(
+            fit_model.fresnel, f" ({fit_model.fresnel})")
         per_fit = 1e3 * t_fit / len(members)
         print(f"  {label:31s}: trace {parts['trace']:4.1f} s, lower {parts['lower']:3.1f} s, XLA compile "
               f"{parts['compile']:4.1f} s; {len(members)} fits {t_fit:5.2f} s ({per_fit:.1f} ms per fit; on 8 of "
@@ -507,7 +540,7 @@ def default_case(args) -> None:
     passes = [int(r.passes) for r in out["single"]]
     n_lm = np.exp(np.array([float(r.x[0]) for r in out["single"]]))
     n_scipy = np.exp(np.array([r.x[0] for r in out["scipy"]]))
-    t_pass = pass_seconds(x64(runs["linearize"]), one(0), shared, x0)
+    t_pass = loop_pass_seconds(runs["linearize"], one(0), shared, x0)
     t_numpy = best_of(lambda: numpy_residuals[0](np.log([START_N])), 20)[0]
     agree = float(np.max(np.abs(n_scipy / n_lm - 1)))
     print(f"blinnphong, Ngan loss, {len(d)} direction pairs × 3 channels, start n = {START_N:g}")
