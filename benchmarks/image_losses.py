@@ -16,7 +16,7 @@ partial table compares the others on a spread of the grid.
 
     nice python benchmarks/image_losses.py --rows rows.jsonl [--resolution 64 48] [--steps 30]
         [--eval-spp 512] [--reference-error 0.02] [--losses lab lab_linear relmse l2] [--shard K N]
-        [--table]
+        [--table] [--name NAME]
 
 ``--shard K N`` runs every N-th reference from the K-th (so N
 processes share the grid, each with its own ``--rows`` file); ``--table``
@@ -98,7 +98,7 @@ def run_row(reference, model, loss, args, brdf_cache) -> dict:
                 "seed": args.seed, "reference_error": args.reference_error}}
 
 
-def write_tables(rows: dict, losses, command: str) -> None:
+def write_tables(rows: dict, losses, command: str, name: str = "image_losses") -> None:
     import numpy as np
 
     done = {}
@@ -112,16 +112,15 @@ def write_tables(rows: dict, losses, command: str) -> None:
     starts = [next(iter(c.values()))["start"] for c in complete]
     floors = [next(iter(c.values()))["floor"] for c in complete]
     summary.append(["BRDF-space start", f"{np.mean([s['delta_e_mean'] for s in starts]):.3f}",
-                    f"{np.mean([s['delta_e_p95'] for s in starts]):.2f}", "", "", ""])
+                    f"{np.mean([s['delta_e_p95'] for s in starts]):.2f}", "", ""])
     for loss in losses:
         fits = [c[loss]["fit"] for c in complete]
         wins = sum(1 for c in complete if min(losses, key=lambda k: c[k]["fit"]["delta_e_mean"]) == loss)
         summary.append([f"image space, `{loss}`", f"{np.mean([f['delta_e_mean'] for f in fits]):.3f}",
                         f"{np.mean([f['delta_e_p95'] for f in fits]):.2f}", f"{wins} of {len(complete)}",
-                        f"{sum(c[loss]['beats'] for c in complete)} of {len(complete)}",
-                        f"{np.mean([c[loss]['seconds'] for c in complete]):.0f}"])
+                        f"{sum(c[loss]['beats'] for c in complete)} of {len(complete)}"])
     summary.append(["noise floor (two reference renders)", f"{np.mean([f['delta_e_mean'] for f in floors]):.3f}",
-                    f"{np.mean([f['delta_e_p95'] for f in floors]):.2f}", "", "", ""])
+                    f"{np.mean([f['delta_e_p95'] for f in floors]):.2f}", "", ""])
     settings = next(iter(complete[0].values()))["settings"]
     note = (f"Over the {len(complete)} (reference, model) pairs of the grid (Cu, Au, Al × Beckmann, GGX × "
             f"α 0.1, 0.3, 0.5 × Blinn-Phong, Torrance–Sparrow: 36 in all) that every loss has finished. "
@@ -130,11 +129,10 @@ def write_tables(rows: dict, losses, command: str) -> None:
             f"beat the start by more than the noise floor. Settings: preview {settings['resolution'][0]}×"
             f"{settings['resolution'][1]}, {settings['steps']} steps, evaluation at {settings['eval_spp']} spp, "
             f"seed {settings['seed']}, converged references to a relative error of "
-            f"{settings.get('reference_error', 0.01)}. 's per fit': wall seconds of one image-space fit (references "
-            "cached) on the shared 2-core machine, at whatever its load was then (it varied widely while the grid "
-            "ran): not a comparison of the losses' costs, which differ little per step.")
-    path = timing.write_table("image_losses", ["", "ΔE2000 mean", "ΔE2000 p95", "lowest mean", "beats start",
-                                               "s per fit"], summary, command=command, note=note)
+            f"{settings.get('reference_error', 0.01)}. Times are left out: the rows were run over two sessions at "
+            "loads from 1 to 25, and the losses' costs per step differ little.")
+    path = timing.write_table(name, ["", "ΔE2000 mean", "ΔE2000 p95", "lowest mean", "beats start"],
+                              summary, command=command, note=note)
     print(path.read_text())
     per_row = []
     for c in complete:
@@ -145,7 +143,7 @@ def write_tables(rows: dict, losses, command: str) -> None:
                        + [f"{c[loss]['fit']['delta_e_mean']:.2f} / {c[loss]['fit']['delta_e_p95']:.1f}"
                           + (" ✓" if c[loss]["beats"] else "") for loss in losses]
                        + [f"{first['floor']['delta_e_mean']:.2f} / {first['floor']['delta_e_p95']:.1f}"])
-    timing.write_table("image_losses_rows", ["reference", "model", "BRDF-space"] + [f"`{loss}`" for loss in losses]
+    timing.write_table(f"{name}_rows", ["reference", "model", "BRDF-space"] + [f"`{loss}`" for loss in losses]
                        + ["noise floor"], per_row, command=command,
                        note="ΔE2000 mean / p95 against the converged reference; ✓: beats the start by more than "
                             "the noise floor's mean.")
@@ -163,11 +161,13 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--losses", nargs="+", default=["lab", "lab_linear", "relmse", "l2"])
     parser.add_argument("--table", action="store_true", help="only write the tables from the rows so far")
+    parser.add_argument("--name", default="image_losses",
+                        help="the tables' names: docs/benchmarks/NAME.md and NAME_rows.md")
     args = parser.parse_args()
     command = "python benchmarks/image_losses.py " + " ".join(
         [f"--resolution {args.resolution[0]} {args.resolution[1]}", f"--steps {args.steps}",
          f"--eval-spp {args.eval_spp}", f"--reference-error {args.reference_error}",
-         "--losses " + " ".join(args.losses)])
+         "--losses " + " ".join(args.losses)] + ([f"--name {args.name}"] if args.name != "image_losses" else []))
     rows = {}
     for path in args.rows:
         rows.update(read_rows(path))
@@ -193,7 +193,7 @@ def main() -> None:
                           f"{row['start']['delta_e_mean']:.3f} → {row['fit']['delta_e_mean']:.3f} "
                           f"(floor {row['floor']['delta_e_mean']:.3f}, beats {row['beats']}) {row['seconds']} s; "
                           f"{timing.load()}", flush=True)
-    write_tables(rows, args.losses, command)
+    write_tables(rows, args.losses, command, args.name)
 
 
 if __name__ == "__main__":

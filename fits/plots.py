@@ -175,8 +175,11 @@ def plot_sweep(rows: list[dict], folder) -> list[str]:
 def plot_image_space(fit, path, *, heat_max: float = 10.0) -> None:
     """An image-space fit (:class:`pbrmodels.fits.image_space.ImageSpaceFit`)
     as one figure: the loss and ΔE2000 (mean, p95) per step with the
-    start's evaluated figures as dashed lines, and the ΔE2000 maps of the
-    start and of the fit against the target (same 0 … ``heat_max`` scale)."""
+    start's evaluated figures as dashed lines, the noise floor (two
+    reference renders at the evaluation's spp) as a line and as a band
+    below the start's mean (a fit inside it is no better beyond the noise),
+    and the ΔE2000 maps of the start and of the fit against the target
+    (same 0 … ``heat_max`` scale)."""
     plt = _pyplot()
     record, images = fit.record, fit.images
     history = record["history"]
@@ -205,6 +208,14 @@ def plot_image_space(fit, path, *, heat_max: float = 10.0) -> None:
     for key, colour in (("delta_e_mean", "#1f77b4"), ("delta_e_p95", "#ff7f0e")):
         ax.axhline(start[key], color=colour, ls=":", lw=1.0)
         ax.axhline(final[key], color=colour, ls="--", lw=1.0)
+    floor = record.get("noise_floor")
+    if floor is not None:
+        # A fit whose mean lies in the band is not better than the start beyond the noise.
+        ax.axhspan(max(0.0, start["delta_e_mean"] - floor["delta_e_mean"]), start["delta_e_mean"],
+                   color="#1f77b4", alpha=0.12, lw=0,
+                   label=f"start's mean minus the noise floor ({floor['delta_e_mean']:.2f})")
+        ax.axhline(floor["delta_e_mean"], color="#7f7f7f", ls="-.", lw=1.0,
+                   label=f"noise floor: two reference renders at {floor.get('spp', '?')} spp")
     ax.set_xlabel("step")
     ax.set_ylabel("ΔE2000 (dotted: start, dashed: fit)")
     ax.legend(fontsize=7)
