@@ -58,16 +58,29 @@ def load(key: str, count: int) -> np.ndarray | None:
     path = cache_dir() / f"{key}.npz"
     try:
         stat = path.stat()
-        f = _read(str(path), stat.st_mtime_ns, stat.st_size)
+        if stat.st_size <= _MEMO_FILE_BYTES:
+            f = _read_once(str(path), stat.st_mtime_ns, stat.st_size).copy()
+        else:  # a large set's samples (the measured set: 22 MB): not kept in memory
+            f = _read(str(path))
     except (OSError, KeyError, ValueError):
         return None
-    return f.copy() if f.shape == (count, 3) else None
+    return f if f.shape == (count, 3) else None
 
 
-@functools.lru_cache(maxsize=1024)
-def _read(path: str, mtime_ns: int, size: int) -> np.ndarray:
+#: Sample files up to this size are kept in memory once read (at most
+#: :data:`_MEMO_FILES` of them: the default set's files are 0.15 MB each).
+_MEMO_FILE_BYTES = 1 << 20
+_MEMO_FILES = 256
+
+
+def _read(path: str) -> np.ndarray:
     with np.load(path) as data:
         return data["f"].astype(np.float64)
+
+
+@functools.lru_cache(maxsize=_MEMO_FILES)
+def _read_once(path: str, mtime_ns: int, size: int) -> np.ndarray:
+    return _read(path)
 
 
 def store(key: str, f: np.ndarray, reference: dict, variant: str, sample_set: str) -> None:

@@ -228,6 +228,25 @@ class TestReference:
             file.unlink()
         np.testing.assert_array_equal(sample_reference(ref, d), f)
 
+    def test03b_samples_read_once_per_file_version(self, tmp_path, monkeypatch):
+        """A sample file read before is answered from memory, as a copy; a
+        file written again (another size or time) is read again."""
+        import os
+
+        from pbrmodels.fits import cache
+
+        monkeypatch.setenv("PBRMODELS_CACHE", str(tmp_path))
+        first = np.arange(12.0).reshape(4, 3)
+        cache.store("k", first, {"type": "x"}, "v", "s")
+        a = cache.load("k", 4)
+        a[:] = -1.0  # the caller's copy
+        np.testing.assert_array_equal(cache.load("k", 4), first)
+        cache.store("k", first + 1.0, {"type": "x"}, "v", "s")
+        path = cache.cache_dir() / "k.npz"
+        os.utime(path, ns=(1, 1))  # a new version, whatever the clock's resolution
+        np.testing.assert_array_equal(cache.load("k", 4), first + 1.0)
+        assert cache.load("k", 5) is None  # another set's size: a miss
+
     def test04_own_fresnel(self):
         from pbrmodels.fits.reference import reference_fresnel
         from pbrmodels.ior import conductor_rgb, dielectric_eta
