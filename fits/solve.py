@@ -83,7 +83,7 @@ SEARCH_PAIRS = 32_768
 #: so that sets of similar size share one compiled solver.
 PAIR_BUCKET = 3072
 #: Shape values tried in phase 1, log-spaced over these ranges.
-GRID_SIZE = 48
+GRID_SIZE = 24
 GRID_RANGE = {"n": (0.5, 3.0e4), "m": (0.004, 1.2)}
 #: LM runs per reference (phase 3).
 N_STARTS = 2
@@ -738,11 +738,16 @@ def solver_model(model: FitModel, fresnels: list[dict], directions: DirectionSet
         return model, fresnels
     with jax.enable_x64(True):
         wi, wo = (jnp.asarray(_padded(a, pairs, zero=False), dtype=jnp.float64) for a in (directions.wi, directions.wo))
-        h = half_vector(wi, wo)
-        cos_vh = jnp.sum(wi * h, axis=-1)
-        fixed = [{"F": np.asarray(model.fresnel_fn({}, jax.tree.map(jnp.asarray, data))(cos_vh))}
-                 for data in fresnels]
-    return FitModel(model.name, FIXED), fixed
+        stacked = jax.tree.map(lambda *xs: jnp.asarray(np.stack(xs), dtype=jnp.float64), *fresnels)
+        F = np.asarray(_fresnel_terms(model, stacked, wi, wo))
+    return FitModel(model.name, FIXED), [{"F": F[b]} for b in range(len(fresnels))]
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _fresnel_terms(model: FitModel, fresnels, wi, wo):
+    """F(V·H) (B, N, C) of every reference's own Fresnel data (stacked, B first) at every pair."""
+    cos_vh = jnp.sum(wi * half_vector(wi, wo), axis=-1)
+    return jax.vmap(lambda data: model.fresnel_fn({}, data)(cos_vh))(fresnels)
 
 
 def solve(model: FitModel, rhos: np.ndarray, fresnels: list[dict], directions: DirectionSet, *,
