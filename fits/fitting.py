@@ -23,7 +23,7 @@ from pbrmodels.fits.losses import LOSSES
 from pbrmodels.fits.models import MODEL_NAMES, FitModel
 from pbrmodels.fits.directions import sample_set as named_sample_set
 from pbrmodels.fits.reference import (DEFAULT_VARIANT, check_reference, is_merl, load_bsdf, reference_fresnel,
-                                      reference_samples, samples_cached, sampling_variant)
+                                      reference_samples, sample_reference, samples_cached, sampling_variant)
 from pbrmodels.fits.solve import MAX_THETA_DEG, shared_inside, solve
 
 #: What ``--fit-fresnel`` may ask a Torrance–Sparrow fit to fit.
@@ -52,10 +52,14 @@ def check_lobes(references: list[dict], directions: DirectionSet, variant: str =
     """:func:`check_has_lobe` for every reference that is not a MERL table
     and whose samples on ``directions`` are not cached: cached samples (not
     all zero) were taken from a BSDF that loaded and has a lobe, so a warm
-    run does not load every reference into Mitsuba again to ask."""
+    run does not load every reference into Mitsuba again to ask. A
+    reference that passes is sampled then, while it is loaded (and its
+    samples cached)."""
     for reference in references:
         if not is_merl(reference) and not samples_cached(reference, directions, variant):
-            check_has_lobe(load_bsdf(reference, variant), reference)
+            bsdf = load_bsdf(reference, variant)
+            check_has_lobe(bsdf, reference)
+            sample_reference(reference, directions, variant, bsdf=bsdf)
 
 
 def references_directions(references: list[dict], sample_set: str | None = None,

@@ -264,7 +264,10 @@ def activate(variant: str) -> None:
 
 def load_bsdf(reference: dict, variant: str = DEFAULT_VARIANT):
     """``mi.load_dict`` of a checked reference, in ``variant``; Mitsuba's
-    errors become a one-line :class:`UserError`."""
+    errors become a one-line :class:`UserError`. A reference loaded before
+    in the variant that is still active (the same dictionary, and for a
+    file the same size and modification time) is not loaded again: a sweep
+    asks for each one to be checked, sampled and its Fresnel term read."""
     import mitsuba as mi
 
     check_reference(reference)
@@ -272,13 +275,35 @@ def load_bsdf(reference: dict, variant: str = DEFAULT_VARIANT):
     if is_merl(reference):
         merl_data(reference)  # the reader's one-line errors, before Mitsuba's
     activate(variant)
+    key = _loaded_key(reference, variant)
+    if key in _LOADED_BSDFS:
+        return _LOADED_BSDFS[key]
     try:
         bsdf = mi.load_dict(dict(reference))
     except Exception as error:  # Mitsuba raises RuntimeError with a parser trace
         raise UserError(f"reference {json.dumps(reference)}: {_mitsuba_message(error)}") from None
     if not isinstance(bsdf, mi.BSDF):
         raise UserError(f"reference: {reference['type']!r} is not a BSDF plugin")
+    if key is not None:
+        if len(_LOADED_BSDFS) >= _MAX_LOADED_BSDFS or any(k[0] != variant for k in _LOADED_BSDFS):
+            _LOADED_BSDFS.clear()  # only the active variant's objects are kept
+        _LOADED_BSDFS[key] = bsdf
     return bsdf
+
+
+def _loaded_key(reference: dict, variant: str):
+    """What identifies a loaded reference: the variant, the dictionary and,
+    for a measured file, its size and modification time; ``None`` (never
+    kept) where a file sits deeper in the dictionary (a bitmap texture)."""
+    text = json.dumps(reference, sort_keys=True)
+    if is_merl(reference) or is_measured(reference):
+        return variant, text, _file_identity(reference)
+    return None if '"filename"' in text else (variant, text, None)
+
+
+#: BSDFs :func:`load_bsdf` loaded in the active variant, by reference.
+_LOADED_BSDFS: dict = {}
+_MAX_LOADED_BSDFS = 256
 
 
 def _mitsuba_message(error: Exception) -> str:
@@ -376,7 +401,7 @@ def eval_bsdf(bsdf, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
 
 
 def sample_reference(reference: dict, directions: DirectionSet, variant: str = DEFAULT_VARIANT,
-                     *, use_cache: bool = True) -> np.ndarray:
+                     *, use_cache: bool = True, bsdf=None) -> np.ndarray:
     """f of ``reference`` at ``directions``, (N, 3) float64 linear RGB.
 
     A ``merl`` reference on the measured set (``directions.bins``) gives its
@@ -384,7 +409,8 @@ def sample_reference(reference: dict, directions: DirectionSet, variant: str = D
     evaluated with Mitsuba in :func:`sampling_variant` and cached on disk
     (keyed by the reference, a MERL file's size and modification time, the
     variant and the sample-set version); Mitsuba returning NaN or Inf is a
-    :class:`UserError`.
+    :class:`UserError`. ``bsdf``: the reference already loaded in that
+    variant (:func:`load_bsdf`), not loaded again.
     """
     check_reference(reference)
     if is_merl(reference) and directions.bins is not None:
@@ -397,7 +423,7 @@ def sample_reference(reference: dict, directions: DirectionSet, variant: str = D
         hit = cache.load(key, len(directions))
         if hit is not None:
             return hit
-    f = eval_bsdf(load_bsdf(reference, variant), directions.wi, directions.wo)
+    f = eval_bsdf(bsdf if bsdf is not None else load_bsdf(reference, variant), directions.wi, directions.wo)
     if not np.all(np.isfinite(f)):
         raise UserError(f"reference {json.dumps(reference)}: Mitsuba returned NaN or Inf values")
     if use_cache:
