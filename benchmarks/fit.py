@@ -451,7 +451,8 @@ def sweep_parts(whole: bool = True) -> None:
             f"fits {totals['fit']:.1f} s.")
     if whole:
         runs = whole_sweep()
-        note += (" The whole `pbrmodels fit-sweep --config default` (512 fits, tables and plots): "
+        note += (" The whole `pbrmodels fit-sweep --config default` (512 fits, tables and plots), medians of 3 "
+                 "rounds: "
                  + ", ".join(f"{k} {v:.1f} s" for k, v in runs.items()) + ".")
     path = timing.write_table(
         "fit-sweep", ["solver", "trace + lower + compile", "fits", "fits after compilation", f"per fit, batches of {CHUNK} (8 fits)",
@@ -460,9 +461,11 @@ def sweep_parts(whole: bool = True) -> None:
     print(f"  table: {path}")
 
 
-def whole_sweep() -> dict:
-    """Seconds of ``pbrmodels fit-sweep --config default`` from empty caches,
-    with only the reference samples cached, and warm (fresh cache folder)."""
+def whole_sweep(rounds: int = 3) -> dict:
+    """Median seconds of ``pbrmodels fit-sweep --config default`` from empty
+    caches, with only the reference samples cached, and warm, over
+    ``rounds`` rounds (each with fresh cache folders; the three kinds
+    alternate within a round: this machine's load drifts)."""
     import os
     import shutil
     import subprocess
@@ -470,7 +473,9 @@ def whole_sweep() -> dict:
     import tempfile
     from pathlib import Path
 
-    out = {}
+    import timing
+
+    times = {"from empty caches": [], "samples cached, no compiled solvers": [], "warm": []}
     with tempfile.TemporaryDirectory(prefix="pbrmodels-sweep-") as tmp:
         tmp = Path(tmp)
         cli = Path(sys.executable).with_name("pbrmodels")
@@ -479,13 +484,17 @@ def whole_sweep() -> dict:
         def run(label, cache):
             start = time.perf_counter()
             subprocess.run(command, check=True, capture_output=True, env=dict(os.environ, PBRMODELS_CACHE=str(cache)))
-            out[label] = time.perf_counter() - start
-            print(f"  pbrmodels fit-sweep --config default, {label}: {out[label]:.1f} s", flush=True)
+            times[label].append(time.perf_counter() - start)
+            print(f"  pbrmodels fit-sweep --config default, {label}: {times[label][-1]:.1f} s", flush=True)
 
-        run("from empty caches", tmp / "cold")
-        shutil.copytree(tmp / "cold" / "references", tmp / "samples" / "references")
-        run("samples cached, no compiled solvers", tmp / "samples")
-        run("warm", tmp / "cold")
+        for r in range(rounds):
+            cold, samples = tmp / f"cold{r}", tmp / f"samples{r}"
+            run("from empty caches", cold)
+            shutil.copytree(cold / "references", samples / "references")
+            run("samples cached, no compiled solvers", samples)
+            run("warm", cold)
+    out = {k: timing.median(v) for k, v in times.items()}
+    print("  medians of " + str(rounds) + " rounds: " + ", ".join(f"{k} {v:.1f} s" for k, v in out.items()), flush=True)
     return out
 
 

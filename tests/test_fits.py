@@ -247,6 +247,16 @@ class TestReference:
         np.testing.assert_array_equal(cache.load("k", 4), first + 1.0)
         assert cache.load("k", 5) is None  # another set's size: a miss
 
+    def test03c_a_reference_is_loaded_once(self):
+        """load_bsdf keeps what it loaded for the active variant: the same
+        dictionary gives the same object, another dictionary another one."""
+        from pbrmodels.fits.reference import load_bsdf
+
+        gold = beckmann("roughconductor", 0.2, material="Au")
+        first = load_bsdf(gold)
+        assert load_bsdf(dict(gold)) is first
+        assert load_bsdf(beckmann("roughconductor", 0.3, material="Au")) is not first
+
     def test04_own_fresnel(self):
         from pbrmodels.fits.reference import reference_fresnel
         from pbrmodels.ior import conductor_rgb, dielectric_eta
