@@ -374,7 +374,8 @@ def sweep_parts(whole: bool = True) -> None:
     from pbrmodels.fits.directions import sample_set
     from pbrmodels.fits.fitting import _fit_model, fresnel_data
     from pbrmodels.fits.reference import reference_fresnel, sample_reference
-    from pbrmodels.fits.solve import CHUNK, MAX_STEPS, PAIR_BUCKET, _padded, batch_solver, shared_data, solve, solver_model
+    from pbrmodels.fits.solve import (CHUNK, MAX_STEPS, PAIR_BUCKET, _padded, batch_solver, shared_data, solve,
+                                      solver_model)
     from pbrmodels.fits.sweep import expand_references
 
     pbrmodels.set_variant("llvm_ad_rgb")
@@ -431,7 +432,8 @@ def sweep_parts(whole: bool = True) -> None:
         totals = {k: totals[k] + parts[k] for k in totals}
         steps = statistics.median(s.steps for s in solutions)
         passes = statistics.median(s.passes for s in solutions)
-        label = fit_model.name + {None: "", "fixed": " (the reference's F: conductor, dielectric)"}.get(
+        label = {"cosine_power": "phong and blinnphong (one solver)"}.get(fit_model.name, fit_model.name)
+        label += {None: "", "fixed": " (the reference's F: conductor, dielectric)"}.get(
             fit_model.fresnel, f" ({fit_model.fresnel})")
         per_fit = 1e3 * t_fit / len(members)
         print(f"  {label:31s}: trace {parts['trace']:4.1f} s, lower {parts['lower']:3.1f} s, XLA compile "

@@ -49,6 +49,12 @@ FRESNEL_MODES = ("conductor", "dielectric", "F0", "eta")
 #: ``conductor`` or ``dielectric`` fit becomes inside :func:`pbrmodels.fits.solve.solve`, so that
 #: one compiled solver serves both.
 FIXED = "fixed"
+#: The solver's own model for Phong and Blinn-Phong: the lobe N(n)·x^n with x = R·V and Phong's
+#: N, or x = N·H and Blinn-Phong's, chosen per reference by data (``{"phong": 1.0}`` or ``0.0``),
+#: so that one compiled solver serves both (:func:`pbrmodels.fits.solve.solver_model`).
+POWER = "cosine_power"
+#: The models :data:`POWER` stands for.
+_POWER_LOBES = ("phong", "blinnphong", POWER)
 #: Starting values of fitted Fresnel parameters: F0 ≈ 0.73 (between glass
 #: and gold) and eta = 1.5.
 _LOGIT_F0_START, _LOG_ETA_START = 1.0, -0.6931471805599453
@@ -62,7 +68,7 @@ class FitModel:
     fresnel: str | None = None
 
     def __post_init__(self):
-        if self.name not in MODELS:
+        if self.name not in MODELS and self.name != POWER:
             raise ValueError(f"unknown model {self.name!r}; choose from {', '.join(MODEL_NAMES)}")
         if (self.name == "torrance_sparrow") != (self.fresnel is not None):
             raise ValueError("a Fresnel mode is given for torrance_sparrow and only for it")
@@ -72,6 +78,8 @@ class FitModel:
     @property
     def shape(self) -> str | None:
         """Name of the scalar shape parameter ("n", "m") or None."""
+        if self.name == POWER:
+            return "n"
         names = MODELS[self.name][1]
         return names[0] if names else None
 
@@ -126,6 +134,9 @@ class FitModel:
 
     def brdf(self, p, wi, wo, fresnel_data=None):
         """f(wi, wo) of the model at full parameters ``p`` (kd, ks, …): (N, C)."""
+        if self.name == POWER:
+            phong, blinn = (FitModel(name).brdf(p, wi, wo) for name in ("phong", "blinnphong"))
+            return jnp.where(fresnel_data["phong"] > 0.5, phong, blinn)
         function = MODELS[self.name][0]
         if self.name == "lambert":
             return function(wi, wo, p["kd"])
@@ -148,16 +159,23 @@ class FitModel:
         so that a pass over the data evaluates only what depends on θ:
 
         * Phong: ln(R·V); Blinn-Phong: ln(N·H) (:data:`_LOG_ZERO` where ≤ 0),
-          so that max(0, x)^n = exp(n ln x) is one exponential;
+          so that max(0, x)^n = exp(n ln x) is one exponential; :data:`POWER`:
+          either, by ``fresnel_data["phong"]``, and that flag per pair;
         * Torrance–Sparrow: θh, G / (4 (N·L)(N·V)), cos(V·H), and the
           reference's Fresnel term F(V·H) (N, C) when it is fixed.
 
         Pairs with a direction below the surface (where every model is 0)
         are the caller's to leave out (:meth:`lobe` does not zero them).
         """
-        if self.name in ("phong", "blinnphong"):
-            x = jnp.sum(reflect(wo) * wi, axis=-1) if self.name == "phong" else half_vector(wi, wo)[..., 2]
-            return {"log_x": jnp.where(x > 0, jnp.log(jnp.where(x > 0, x, 1.0)), _LOG_ZERO)}
+        if self.name in _POWER_LOBES:
+            rv, nh = jnp.sum(reflect(wo) * wi, axis=-1), half_vector(wi, wo)[..., 2]
+            if self.name == POWER:
+                phong = jnp.broadcast_to(fresnel_data["phong"], rv.shape)
+                x = jnp.where(phong > 0.5, rv, nh)
+            else:
+                x = rv if self.name == "phong" else nh
+            out = {"log_x": jnp.where(x > 0, jnp.log(jnp.where(x > 0, x, 1.0)), _LOG_ZERO)}
+            return dict(out, phong=phong) if self.name == POWER else out
         if self.name == "lambert":
             return {}
         h = half_vector(wi, wo)
@@ -177,14 +195,14 @@ class FitModel:
         mix of grey terms (Phong, Blinn-Phong, Torrance–Sparrow with a
         fitted Schlick F0); not where its colour is per-pair data (a fixed
         Fresnel term) or nonlinear in an unknown (a fitted eta)."""
-        return self.name in ("phong", "blinnphong") or self.fresnel == "F0"
+        return self.name in _POWER_LOBES or self.fresnel == "F0"
 
     def lobe_terms(self, p, geometry):
         """The lobe's grey terms T (N, q), functions of the shape (n or m)
         alone: lobe = T · :meth:`lobe_mix` ᵀ. Phong, Blinn-Phong: T = the
         lobe; Torrance–Sparrow with Schlick's F0, F = F0 (1 − s) + s with
         s = (1 − cos V·H)^5: T = (S (1 − s), S s), S = D G / (4 (N·L)(N·V))."""
-        if self.name in ("phong", "blinnphong"):
+        if self.name in _POWER_LOBES:
             return self.lobe(p, geometry)
         shape = gaussian_D(geometry["theta_h"], p["m"]) * geometry["shadowing"]
         s = geometry["schlick"]
@@ -194,7 +212,7 @@ class FitModel:
         """The lobe's channels as combinations of :meth:`lobe_terms`, (C, q),
         functions of the unknowns other than the shape: (1, 1) of ones for
         the grey lobes, (F0_c, 1) per channel for a fitted Schlick F0."""
-        if self.name in ("phong", "blinnphong"):
+        if self.name in _POWER_LOBES:
             return jnp.ones((1, 1))
         return jnp.stack([p["F0"], jnp.ones_like(p["F0"])], axis=-1)
 
@@ -208,6 +226,11 @@ class FitModel:
         if self.name == "blinnphong":
             n = p["n"]
             return (blinn_phong_normalization(n) * jnp.exp(n * geometry["log_x"]))[..., None]
+        if self.name == POWER:
+            n = p["n"]
+            normalization = jnp.where(geometry["phong"] > 0.5, (n + 2.0) / (2.0 * jnp.pi),
+                                      blinn_phong_normalization(n))
+            return (normalization * jnp.exp(n * geometry["log_x"]))[..., None]
         if self.fresnel == "F0":
             return self.lobe_terms(p, geometry) @ self.lobe_mix(p).T
         shape = (gaussian_D(geometry["theta_h"], p["m"]) * geometry["shadowing"])[..., None]

@@ -65,7 +65,7 @@ from jax.flatten_util import ravel_pytree
 from pbrmodels.fits import executables, lm
 from pbrmodels.fits.directions import DirectionSet
 from pbrmodels.fits.losses import LOSSES
-from pbrmodels.fits.models import FIXED, FitModel
+from pbrmodels.fits.models import FIXED, POWER, FitModel
 from pbrmodels.reference import half_vector
 
 #: References per compiled batch. One: measured on the default set (2 cores),
@@ -733,7 +733,11 @@ def solver_model(model: FitModel, fresnels: list[dict], directions: DirectionSet
     reference's term, which enters the solver as data F(V·H) per pair
     (the :data:`~pbrmodels.fits.models.FIXED` mode) evaluated here on the
     ``pairs`` padded pairs, so that one compiled solver serves both kinds;
-    any other model as it is."""
+    Phong and Blinn-Phong likewise share the
+    :data:`~pbrmodels.fits.models.POWER` solver, told apart by a flag per
+    reference; any other model as it is."""
+    if model.name in ("phong", "blinnphong"):
+        return FitModel(POWER), [{"phong": np.float64(model.name == "phong")} for _ in fresnels]
     if model.fresnel not in ("conductor", "dielectric"):
         return model, fresnels
     with jax.enable_x64(True):

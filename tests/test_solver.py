@@ -129,6 +129,32 @@ class TestProjectedEquations:
                 np.testing.assert_allclose(np.broadcast_to(lobe, expected.shape), expected, rtol=1e-12,
                                            atol=1e-14 * float(jnp.max(expected)))
 
+    @pytest.mark.parametrize("name", ["phong", "blinnphong"])
+    def test01b_power_solver_model_is_each_model(self, name, shared):
+        """The solver model Phong and Blinn-Phong share (solve.solver_model)
+        gives each one's lobe, BRDF and sums, by its per-reference flag."""
+        from pbrmodels.fits.directions import default_directions
+
+        model = FitModel(name)
+        with jax.enable_x64(True):
+            power, data = solve.solver_model(model, [{}], default_directions(), len(shared["wi"]))
+            assert power.name == "cosine_power" and data == [{"phong": float(name == "phong")}]
+            flag = jax.tree.map(jnp.asarray, data[0])
+            wi, wo = shared["wi"], shared["wo"]
+            p = dict(model.constrain(model.initial(40.0)), kd=jnp.array([0.3, 0.2, 0.1]),
+                     ks=jnp.array([0.5, 0.4, 0.3]))
+            np.testing.assert_allclose(power.lobe(p, power.geometry(wi, wo, flag)),
+                                       model.lobe(p, model.geometry(wi, wo)), rtol=1e-13)
+            np.testing.assert_allclose(power.brdf(p, wi, wo, flag), model.brdf(p, wi, wo), rtol=1e-13)
+            problem, start = _problem(model, None, shared)
+            _, unravel = jax.flatten_util.ravel_pytree(model.initial(1.0))
+            x = jnp.log(jnp.array([start]))
+            a = solve.projected_sums(model, unravel, x, solve.projected_data(model, problem, shared)[0], True)
+            b = solve.projected_sums(power, unravel, x,
+                                     solve.projected_data(power, dict(problem, fresnel=flag), shared)[0], True)
+            for u, v in zip(a, b):
+                np.testing.assert_allclose(np.asarray(v), np.asarray(u), rtol=1e-12)
+
     @pytest.mark.parametrize("name, mode, conserve", CASES)
     def test02_sums_give_the_residuals_normal_equations(self, name, mode, conserve, shared):
         """Cost, Jᵀr and JᵀJ from the weighted sums equal those of the
