@@ -128,6 +128,9 @@ def test_fit_lands_on_the_cli_result(page, server, tmp_path):
 ])
 def test_bad_file_shows_the_error_and_the_server_stays_up(page, server, tmp_path, kind, make, words):
     page.get_by_label("Reference").select_option(kind)
+    # The server answers the choice by retitling the text box, which re-renders it: typing before that
+    # answer has arrived can be lost (seen once in a fresh-clone CI run, the old text then loaded).
+    wait_for(page, "m('reference_text').title.includes('MERL')")
     box = page.locator("textarea").first
     box.fill(make(tmp_path))
     box.blur()
