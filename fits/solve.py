@@ -49,7 +49,8 @@ Phases of one fit
 References run in chunks of fixed size ``chunk`` (padded), and sample sets
 are padded to a multiple of :data:`PAIR_BUCKET` pairs with zero weights, so
 a single fit, a sweep and the plane-of-incidence set share one compiled
-solver per model.
+solver per model; Phong and Blinn-Phong share one between them, and so do
+Torrance–Sparrow's conductor and dielectric fits (:func:`solver_model`).
 """
 
 from __future__ import annotations
