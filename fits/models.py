@@ -220,23 +220,24 @@ class FitModel:
         """The lobe (ks = 1) at nonlinear parameters ``p`` from :meth:`geometry`:
         (N, 1) where it is the same in every channel, else (N, C). Equal to
         :meth:`bases`' lobe wherever both directions are above the surface."""
-        if self.name == "phong":
+        if self.name in _POWER_LOBES:
             n = p["n"]
-            return ((n + 2.0) / (2.0 * jnp.pi) * jnp.exp(n * geometry["log_x"]))[..., None]
-        if self.name == "blinnphong":
-            n = p["n"]
-            return (blinn_phong_normalization(n) * jnp.exp(n * geometry["log_x"]))[..., None]
-        if self.name == POWER:
-            n = p["n"]
-            normalization = jnp.where(geometry["phong"] > 0.5, (n + 2.0) / (2.0 * jnp.pi),
-                                      blinn_phong_normalization(n))
-            return (normalization * jnp.exp(n * geometry["log_x"]))[..., None]
+            return (self._power_normalization(n, geometry) * jnp.exp(n * geometry["log_x"]))[..., None]
         if self.fresnel == "F0":
             return self.lobe_terms(p, geometry) @ self.lobe_mix(p).T
         shape = (gaussian_D(geometry["theta_h"], p["m"]) * geometry["shadowing"])[..., None]
         if "F" in geometry:
             return shape * geometry["F"]
         return shape * self.fresnel_fn(p, {})(geometry["cos_vh"])
+
+    def _power_normalization(self, n, geometry):
+        """N(n) of a power lobe N(n)·x^n: Phong's (n + 2)/2π, Blinn-Phong's, or
+        (:data:`POWER`) either by the per-pair flag of :meth:`geometry`."""
+        phong = (n + 2.0) / (2.0 * jnp.pi)
+        if self.name == "phong":
+            return phong
+        blinn = blinn_phong_normalization(n)
+        return blinn if self.name == "blinnphong" else jnp.where(geometry["phong"] > 0.5, phong, blinn)
 
     def bsdf_dict(self, params: dict) -> dict:
         """The ``load_dict`` dictionary of a fit: ``{"type": name, **params}``
