@@ -148,11 +148,7 @@ def _check_measured_filename(reference: dict) -> None:
 def rgl_header(reference: dict):
     """The :class:`~pbrmodels.measured.RglHeader` of a ``measured`` reference's
     file, read once per file version (path, size, modification time)."""
-    try:
-        key = _file_identity(reference)
-    except OSError:
-        key = (str(Path(reference["filename"]).resolve()), -1, -1)
-    return _read_rgl_header(key)
+    return _read_rgl_header(_file_version(reference))
 
 
 @functools.lru_cache(maxsize=16)
@@ -188,11 +184,7 @@ def is_merl(reference: dict) -> bool:
 def merl_data(reference: dict):
     """The :class:`~pbrmodels.measured.MerlData` of a ``merl`` reference,
     read once per file version (path, size, modification time)."""
-    try:
-        key = _file_identity(reference)
-    except OSError:
-        key = (str(Path(reference["filename"]).resolve()), -1, -1)
-    return _read_merl(key)
+    return _read_merl(_file_version(reference))
 
 
 @functools.lru_cache(maxsize=2)
@@ -446,6 +438,15 @@ def samples_cached(reference: dict, directions: DirectionSet, variant: str = DEF
     key = _cache_key(check_reference(reference), directions, sampling_variant(reference, variant))
     hit = cache.load(key, len(directions))
     return hit is not None and bool(np.any(hit > 0))  # all zeros: a delta BSDF, let the CLI say so
+
+
+def _file_version(reference: dict) -> tuple:
+    """:func:`_file_identity`, or size and time -1 where the file cannot be
+    read (its reader then says why, in one line)."""
+    try:
+        return _file_identity(reference)
+    except OSError:
+        return str(Path(reference["filename"]).resolve()), -1, -1
 
 
 def _file_identity(reference: dict) -> tuple:
