@@ -368,3 +368,36 @@ def test10_no_nan_at_the_edges(llvm):
         assert np.all(weight >= 0)
         value, pdf = bsdf_eval_pdf(bsdf, wi, random_directions(rng, 1024))
         assert np.all(np.isfinite(value)) and np.all(np.isfinite(pdf))
+
+
+# ---------------------------------------------------------------- test11: polarized variants
+
+def test11_polarized_variant_scales_the_lobes_mueller_matrix():
+    """In a polarized variant every value is a Mueller matrix: kt_transparent's is
+    (1 − kt) times its lobe's, entry for entry, its transmission kt·I, and a render under
+    ``stokes`` gives finite S0 (the kt factors were broadcast over the entries, which failed)."""
+    from conftest import use_variant
+
+    use_variant("scalar_spectral_polarized")
+    try:
+        bsdf = mi.load_dict({"type": "kt_transparent", "kt": 0.3})
+        lobe = mi.load_dict({"type": "blinnphong"})
+        si = mi.SurfaceInteraction3f()
+        si.wi, si.sh_frame = mi.Vector3f(0.3, 0.0, 0.954), mi.Frame3f(mi.Vector3f(0, 0, 1))
+        ctx, wo = mi.BSDFContext(), mi.Vector3f(-0.2, 0.1, 0.97)
+        value, pdf = bsdf.eval_pdf(ctx, si, wo)
+        assert isinstance(value, mi.Spectrum) and pdf > 0
+        np.testing.assert_allclose(np.array(value), 0.7 * np.array(lobe.eval(ctx, si, wo)), rtol=1e-6)
+        through, weight = bsdf.sample(ctx, si, 0.1, mi.Point2f(0.3, 0.4))
+        assert through.sampled_type == int(mi.BSDFFlags.Null) and isinstance(weight, mi.Spectrum)
+        np.testing.assert_allclose(np.array(weight), np.array(mi.Spectrum(1.0)), atol=1e-6)  # kt / P(through)
+        reflected, weight = bsdf.sample(ctx, si, 0.9, mi.Point2f(0.3, 0.4))
+        assert reflected.sampled_type != int(mi.BSDFFlags.Null) and isinstance(weight, mi.Spectrum)
+
+        use_variant("llvm_ad_spectral_polarized")
+        scene = mi.load_dict({**_shadow_scene("path", {"type": "kt_transparent", "kt": 0.5}),
+                              "integrator": {"type": "stokes", "integrator": {"type": "path", "max_depth": 3}}})
+        image = np.array(mi.render(scene, spp=4))
+        assert np.isfinite(image).all() and image[..., 0].mean() > 0
+    finally:
+        use_variant("llvm_ad_rgb")

@@ -160,7 +160,7 @@ class KtTransparent:
         if not has_lobe:
             return mi.Spectrum(0.0), mi.Float(0.0)
         value, pdf = self.m_lobe.eval_pdf(ctx, si, wo, active)
-        opacity = 1.0 - self.m_kt.eval(si, active)
+        opacity = mi.Spectrum(1.0 - self.m_kt.eval(si, active))
         p_t = self._transmission_probability(ctx, si, active)
         return opacity * value, (1.0 - p_t) * pdf
 
@@ -169,6 +169,10 @@ class KtTransparent:
 
     def pdf(self, ctx, si, wo, active=True):
         return self.eval_pdf(ctx, si, wo, active)[1]
+
+    # Factors of kt are unpolarized spectra; each is made a Spectrum before it multiplies the
+    # lobe's: in polarized variants that is the Mueller matrix kt·I (a neutral attenuator), and the
+    # product a matrix product, where an unpolarized factor would be broadcast over its entries.
 
     def sample(self, ctx, si, sample1, sample2, active=True):
         p_t = self._transmission_probability(ctx, si, active)
@@ -181,7 +185,7 @@ class KtTransparent:
         safe_p_r = dr.select(p_r > 0, p_r, 1.0)
         lobe_sample1 = dr.clip((sample1 - p_t) / safe_p_r, 0.0, 1.0)
         bs, weight = self.m_lobe.sample(ctx, si, lobe_sample1, sample2, active & reflect)
-        weight = weight * (1.0 - kt) / safe_p_r
+        weight = mi.Spectrum((1.0 - kt) / safe_p_r) * weight
         bs.pdf = bs.pdf * p_r
 
         # ---- the straight-through part: wo = −wi, weight kt / P(transmission)
@@ -191,7 +195,7 @@ class KtTransparent:
         bs.eta = dr.select(through, 1.0, bs.eta)
         bs.sampled_component = dr.select(through, mi.UInt32(self.m_null), bs.sampled_component)
         bs.sampled_type = dr.select(through, mi.UInt32(+mi.BSDFFlags.Null), bs.sampled_type)
-        weight = dr.select(through, kt / safe_p_t, weight)
+        weight = dr.select(through, mi.Spectrum(kt / safe_p_t), weight)
         return bs, dr.select(active, weight, 0.0)
 
     def eval_null_transmission(self, si, active=True):
