@@ -136,3 +136,29 @@ def test_spectral_checkerboard_parameters_load_and_are_checked(v):
     bright = {**checker, "color1": {"type": "srgb", "color": [0.9, 0.9, 0.9]}}
     with pytest.raises(Exception, match=r"'ks'.*outside the allowed range \[0, 1\]"):
         mi.load_dict({"type": "phong", "kd": 0.1, "ks": {**bright, "color0": {"type": "spectrum", "value": 1.5}}})
+
+
+@pytest.mark.parametrize("v", ["scalar_spectral_polarized", "llvm_ad_spectral_polarized"])
+def test_polarized_variants_return_depolarizers_as_mitsubas_diffuse(v):
+    """In a polarized variant each reflector of ours returns, from eval and sample, the
+    Mueller matrix of an ideal depolarizer (M₀₀ = f cos θo, every other entry 0), as
+    Mitsuba's unpolarized BSDFs do; f·I would carry the light's polarization on in
+    whatever frame the BSDF's local coordinates happen to use."""
+    from pbrmodels.plugins.bsdfs import BSDFS
+
+    use_variant(v)
+    try:
+        for kind in sorted(set(BSDFS) - {"merl"}):  # merl refuses polarized variants
+            bsdf = mi.load_dict({"type": kind})
+            si = _si(0.8)
+            wo = mi.Vector3f(-0.5, 0.1, 0.86)
+            value = np.asarray(bsdf.eval(mi.BSDFContext(), si, wo), np.float64).reshape(4, 4, -1)
+            _, weight = bsdf.sample(mi.BSDFContext(), si, 0.9, mi.Point2f(0.4, 0.7))
+            weight = np.asarray(weight, np.float64).reshape(4, 4, -1)
+            for name, m in (("eval", value), ("sample weight", weight)):
+                assert np.all(m[0, 0] > 0), (kind, name, m[0, 0])
+                rest = m.copy()
+                rest[0, 0] = 0
+                assert np.all(rest == 0), (kind, name, "not a depolarizer")
+    finally:
+        use_variant("llvm_ad_rgb")

@@ -22,6 +22,13 @@ from pbrmodels.plugins import physics
 from pbrmodels.plugins.params import check_updated, check_updated_texture, scalar, texture, warn_energy_gain
 
 
+def depolarizer(value):
+    """An unpolarized BSDF value as the active variant's Spectrum: in polarized variants
+    the Mueller matrix of an ideal depolarizer (only M₀₀ = value), as Mitsuba's own
+    unpolarized BSDFs (``diffuse``, ``roughplastic``) return; elsewhere ``value`` itself."""
+    return mi.depolarizer(value) if mi.is_polarized else value
+
+
 def reflection_sample(wo, value, pdf, active, component, sampled_type):
     """``(bs, weight)`` as ``BSDF.sample`` returns them for a reflection
     ``wo`` whose ``eval_pdf`` gave ``value`` (f·cos θo) and ``pdf``: the
@@ -98,7 +105,7 @@ class EmpiricalBSDF:
         active = active & (cos_i > 0) & (cos_o > 0)
         has_diffuse = ctx.is_enabled(mi.BSDFFlags.DiffuseReflection, 0)
         has_glossy = ctx.is_enabled(mi.BSDFFlags.GlossyReflection, 1)
-        value = mi.Spectrum(0.0)
+        value = mi.UnpolarizedSpectrum(0.0)
         if has_diffuse:
             value += self.m_kd.eval(si, active) * (physics.INV_PI * cos_o)
         if has_glossy:
@@ -107,7 +114,7 @@ class EmpiricalBSDF:
         pdf = (1.0 - p_g) * physics.INV_PI * cos_o
         if has_glossy:
             pdf += p_g * self.lobe_pdf(si, wo)
-        value = dr.select(active, value, 0.0)
+        value = dr.select(active, depolarizer(value), 0.0)
         pdf = dr.select(active, pdf, 0.0)
         return value, pdf
 

@@ -38,7 +38,7 @@ from pbrmodels.base.lazy import numpy as np  # the scalar variants' formula path
 
 from pbrmodels.models.base import LOBE_BECKMANN, LOBE_COSINE, LOBE_HALF_POWER, LOBE_MIRROR_POWER, POWER_LOBES
 from pbrmodels.plugins import physics
-from pbrmodels.plugins.bsdfs.base import reflection_sample
+from pbrmodels.plugins.bsdfs.base import depolarizer, reflection_sample
 from pbrmodels.plugins.params import (check_updated, check_updated_texture, scalar, texture, texture_values,
                                       warn_energy_gain)
 
@@ -251,8 +251,7 @@ class GeneratedBSDF:
         front = active & (mi.Frame3f.cos_theta(si.wi) > 0) & (cos_o > 0)
         if not self._enabled(ctx):
             return mi.Spectrum(0.0), mi.Float(0.0)
-        value = mi.Spectrum(0.0)
-        value += self._f(si, wo, front) * cos_o
+        value = depolarizer(self._f(si, wo, front) * cos_o)
         pdf = (1.0 - (p_g := self._glossy_probability(si, front))) * physics.INV_PI * cos_o
         if self.m_lobe != LOBE_COSINE:
             pdf += p_g * self._lobe_pdf(si, wo)
