@@ -37,11 +37,17 @@ SUFFIXES = {".binary": "merl", ".bsdf": "measured"}
 
 def measured_files(folder) -> list[Path]:
     """The measured files of ``folder``, MERL (``*.binary``) and RGL-EPFL
-    (``*.bsdf``), sorted by name; a one-line :class:`UserError` for a missing
-    folder or one without any."""
+    (``*.bsdf``), sorted by name, or ``[folder]`` where it is one such file; a
+    one-line :class:`UserError` for a missing path, another kind of file, or a
+    folder without any."""
     folder = Path(folder)
+    if folder.is_file():
+        if folder.suffix in SUFFIXES:
+            return [folder]
+        raise UserError(f"--measured {str(folder)!r}: not a measured file (MERL *.binary or RGL-EPFL *.bsdf) "
+                        "nor a folder of them")
     if not folder.is_dir():
-        raise UserError(f"--measured {str(folder)!r}: no such folder")
+        raise UserError(f"--measured {str(folder)!r}: no such file or folder")
     files = sorted((p for p in folder.iterdir() if p.suffix in SUFFIXES and p.is_file()), key=lambda p: p.name)
     if not files:
         raise UserError(f"--measured {str(folder)!r}: no measured file (MERL *.binary or RGL-EPFL *.bsdf) in it")

@@ -288,3 +288,15 @@ def test_report_measured_missing_folder(tmp_path, capsys):
                  "--measured", str(tmp_path / "nothing")])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "--measured" in err
+
+
+def test_measured_files_takes_one_file(tmp_path):
+    """``--measured FILE`` adds that file alone (a folder adds each of its files)."""
+    from pbrmodels.fits.measured_previews import measured_files
+
+    one = tmp_path / "a.binary"
+    one.write_bytes(b"")
+    (tmp_path / "b.bsdf").write_bytes(b"")
+    (tmp_path / "notes.txt").write_text("")
+    assert measured_files(one) == [one]
+    assert [p.name for p in measured_files(tmp_path)] == ["a.binary", "b.bsdf"]

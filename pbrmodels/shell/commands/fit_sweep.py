@@ -27,8 +27,9 @@ def add_arguments(parser):
                         help="sweep configuration: a JSON file, or the name of a shipped one "
                              "(default: the committed sweep; quick: a smoke test in seconds)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    parser.add_argument("--measured", metavar="DIR",
-                        help="add every MERL (*.binary) and RGL-EPFL (*.bsdf) file of DIR to the references")
+    parser.add_argument("--measured", metavar="DIR|FILE",
+                        help="add every MERL (*.binary) and RGL-EPFL (*.bsdf) file of DIR, or the one FILE, "
+                             "to the references")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     from pbrmodels.shell.commands._options import add_distribution_options
 
