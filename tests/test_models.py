@@ -327,6 +327,31 @@ def test04_hand_written_plugin_is_the_generated_one(llvm, name):
                 mi.load_dict({"type": plugin, key: p.low - 1.0})
 
 
+@pytest.mark.parametrize("name", ["phong_1975", "blinnphong"])
+def test04_light_tracing_evaluates_the_adjoint(variant, name):
+    """In TransportMode.Importance (a light tracer: si.wi to the light, wo to the camera) a
+    plugin returns its adjoint, f(wo, wi) cos θo, the hand-written and the generated alike:
+    for Phong's 1975 W(i) (not reciprocal) that is its Radiance value with the directions
+    exchanged, times cos θo / cos θi; a reciprocal model is its own adjoint."""
+    rng = np.random.default_rng(8)
+    model = registry.get(name)
+    params = {**random_values(model, rng), **_fresnel_properties(model, rng)}
+    hand_written = "phong" if name == "phong_1975" else name  # Phong 1975 is phong with eta
+    loaded = [mi.load_dict({"type": _generated(model), **params}), mi.load_dict({"type": hand_written, **params})]
+    wi, wo = random_directions(rng, 400, upper=True), random_directions(rng, 400, upper=True)
+    importance = mi.BSDFContext(mi.TransportMode.Importance)
+    for bsdf in loaded:
+        adjoint, _ = bsdf_eval_pdf(bsdf, wi, wo, importance)
+        radiance, _ = bsdf_eval_pdf(bsdf, wi, wo)
+        exchanged, _ = bsdf_eval_pdf(bsdf, wo, wi)
+        expected = exchanged * (wo[:, 2] / wi[:, 2])[:, None]
+        np.testing.assert_allclose(adjoint, expected, rtol=2e-4, atol=1e-6)
+        if model.reciprocal:
+            np.testing.assert_allclose(adjoint, radiance, rtol=2e-4, atol=1e-6)
+        else:
+            assert np.max(np.abs(adjoint - radiance)) > 1e-2  # the case the adjoint is for
+
+
 # ---------------------------------------------------------------- test05: a user's model file
 
 def test05_a_user_model_is_a_plugin(llvm, model_files):

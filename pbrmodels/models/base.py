@@ -229,7 +229,9 @@ class Model:
         the declared lobe (half and half when they are not given), and
         ``conserve_energy`` bounds their sum;
     ``reciprocal``
-        False for a model that is not (``validate`` then skips reciprocity);
+        False for a model that is not: ``validate`` then skips reciprocity,
+        and the plugin evaluates the adjoint f(wo, wi) under a light tracer
+        (``TransportMode.Importance``), which walks from the light;
     ``preview``
         parameters for the material previews of the report;
     ``correspondence``

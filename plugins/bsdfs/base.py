@@ -29,6 +29,14 @@ def depolarizer(value):
     return mi.depolarizer(value) if mi.is_polarized else value
 
 
+def adjoint(bsdf, ctx) -> bool:
+    """Whether ``bsdf`` must be evaluated as its adjoint, f*(wi, wo) = f(wo, wi): a
+    non-reciprocal model (``reciprocal = False``, Phong's 1975 W(i)) in a light tracer's
+    ``TransportMode.Importance``, where ``si.wi`` points to the light and ``wo`` to the
+    camera. A reciprocal one is its own adjoint."""
+    return ctx.mode == mi.TransportMode.Importance and getattr(bsdf, "reciprocal", True) is False
+
+
 def reflection_sample(wo, value, pdf, active, component, sampled_type):
     """``(bs, weight)`` as ``BSDF.sample`` returns them for a reflection
     ``wo`` whose ``eval_pdf`` gave ``value`` (f·cos θo) and ``pdf``: the
@@ -109,7 +117,7 @@ class EmpiricalBSDF:
         if has_diffuse:
             value += self.m_kd.eval(si, active) * (physics.INV_PI * cos_o)
         if has_glossy:
-            value += self.lobe_eval(si, wo)
+            value += self.lobe_eval(si, wo) if not adjoint(self, ctx) else self._adjoint_lobe_eval(si, wo, cos_i, cos_o)
         p_g = self._glossy_probability(ctx, si)
         pdf = (1.0 - p_g) * physics.INV_PI * cos_o
         if has_glossy:
@@ -117,6 +125,13 @@ class EmpiricalBSDF:
         value = dr.select(active, depolarizer(value), 0.0)
         pdf = dr.select(active, pdf, 0.0)
         return value, pdf
+
+    def _adjoint_lobe_eval(self, si, wo, cos_i, cos_o):
+        """The lobe of the adjoint BSDF, f(wo, wi) cos θo: ``lobe_eval`` with the
+        directions exchanged (it returns f cos θ of its second direction)."""
+        swapped = mi.SurfaceInteraction3f(si)
+        swapped.wi = wo
+        return self.lobe_eval(swapped, si.wi) * (cos_o / dr.select(cos_i > 0, cos_i, 1.0))
 
     def eval(self, ctx, si, wo, active=True):
         return self.eval_pdf(ctx, si, wo, active)[0]

@@ -38,7 +38,7 @@ from pbrmodels.base.lazy import numpy as np  # the scalar variants' formula path
 
 from pbrmodels.models.base import LOBE_BECKMANN, LOBE_COSINE, LOBE_HALF_POWER, LOBE_MIRROR_POWER, POWER_LOBES
 from pbrmodels.plugins import physics
-from pbrmodels.plugins.bsdfs.base import depolarizer, reflection_sample
+from pbrmodels.plugins.bsdfs.base import adjoint, depolarizer, reflection_sample
 from pbrmodels.plugins.params import (check_updated, check_updated_texture, scalar, texture, texture_values,
                                       warn_energy_gain)
 
@@ -153,23 +153,26 @@ class GeneratedBSDF:
 
     # ------------------------------------------------------------ the formula
 
-    def _f(self, si, wo, front):
-        """The definition's f at (si.wi, wo) as an UnpolarizedSpectrum (not yet times cos θo)."""
+    def _f(self, si, wo, front, swap: bool = False):
+        """The definition's f at (si.wi, wo) as an UnpolarizedSpectrum (not yet times cos θo);
+        ``swap``: at (wo, si.wi), the adjoint's value (:func:`~pbrmodels.plugins.bsdfs.base.adjoint`)."""
         model = self.definition
         if not dr.is_jit_v(mi.Float):
-            return self._f_scalar(si, wo, front)
+            return self._f_scalar(si, wo, front, swap)
         from pbrmodels.models.xp import drjit_namespace
 
         normal = mi.Vector3f(0.0, 0.0, 1.0)
         wi = dr.select(front, si.wi, normal)
         wo = dr.select(front, wo, normal)
+        if swap:
+            wi, wo = wo, wi
         p = {key: self._value(key, si, front) for key in self.m_values}
         p.update(self.m_switches)
         if self.m_fresnel is not None:
             p[model.fresnel()[0]] = lambda cos_theta: self.m_fresnel.eval(si, cos_theta)
         return mi.UnpolarizedSpectrum(model.eval(drjit_namespace(), p, wi, wo))
 
-    def _f_scalar(self, si, wo, front):
+    def _f_scalar(self, si, wo, front, swap: bool = False):
         """Scalar variants: the formula in NumPy float64 (Python floats raise on a division by zero)."""
         from pbrmodels.models.base import Vec
         from pbrmodels.models.xp import numpy_namespace, quiet
@@ -189,6 +192,8 @@ class GeneratedBSDF:
                 self.m_fresnel.eval(si, float(cos_theta)), dtype=np.float64).reshape(-1)
         wi = Vec(np.float64(si.wi.x), np.float64(si.wi.y), np.float64(si.wi.z))
         wo = Vec(np.float64(wo.x), np.float64(wo.y), np.float64(wo.z))
+        if swap:
+            wi, wo = wo, wi
         with quiet():
             value = np.broadcast_to(np.asarray(model.eval(numpy_namespace(), p, wi, wo), dtype=np.float64),
                                     (channels,))
@@ -251,7 +256,7 @@ class GeneratedBSDF:
         front = active & (mi.Frame3f.cos_theta(si.wi) > 0) & (cos_o > 0)
         if not self._enabled(ctx):
             return mi.Spectrum(0.0), mi.Float(0.0)
-        value = depolarizer(self._f(si, wo, front) * cos_o)
+        value = depolarizer(self._f(si, wo, front, adjoint(self, ctx)) * cos_o)
         pdf = (1.0 - (p_g := self._glossy_probability(si, front))) * physics.INV_PI * cos_o
         if self.m_lobe != LOBE_COSINE:
             pdf += p_g * self._lobe_pdf(si, wo)
