@@ -33,7 +33,12 @@ the same scene in which each leaf BSDF of ours is replaced by Mitsuba's
 ``kt_transparent``), ``moment``'s first moment and ``stokes``' S0 with
 ``path`` (S1 = S2 = S3 = 0: our plugins do not polarize). Images are compared
 as means of :data:`BLOCK`² pixel blocks, and each cell also records whether
-the test would see its image 20 % darker (``detects``).
+the test would see its image 20 % darker (``detects``). A cell that fails is
+looked at again, with 4 and then 16 times the spp and other seeds, and
+differs only if it fails every look: with about a thousand cells, a few fail
+the first look by chance (see :data:`CONFIRM_FACTORS`). Light tracing through
+``normalmap`` and ``bumpmap`` differs for Mitsuba's BSDFs as for ours
+(:data:`MITSUBA_LIMITS`).
 """
 
 from __future__ import annotations
@@ -123,24 +128,8 @@ SPECIAL = {
 
 #: (plugin, variant) → the failure a render shows: bugs reported, not ours to fix here. Their
 #: tiles are left out of that variant's scenes; each family checks the failure still happens.
-KNOWN_BUGS = {
-    ("kt_transparent", POLARIZED_VARIANT): "nanobind: implicit conversion from type 'SpectrumEntry' to type "
-                                           "'mitsuba.Spectrum' failed (std::bad_cast) when a render starts",
-}
-
-
-#: (plugin, detail, integrator) → why: cells measured outside noise and not yet diagnosed, listed so
-#: that every other cell still must hold (the guide's table shows them as "differs"). They appeared
-#: when the Ngan models' plugins joined the matrix (more tiles in each family's scene); the
-#: closing note of issue 32's follow-up has the figures.
-KNOWN_DEVIATIONS = {
-    **{("ashikhmin_shirley", "plain", integrator): "Ashikhmin–Shirley under MIS integrators: 1.1–1.2× the noise"
-       for integrator in ("volpath", "volpathmis", "direct")},
-    **{(plugin, detail, integrator): "light tracing through a shading-normal or mask wrapper: 1.01–1.21× the noise"
-       for plugin, detail in (("kt_transparent", "normalmap"), ("phong", "mask"), ("phong", "normalmap"),
-                              ("torrance_sparrow", "bumpmap"))
-       for integrator in ("ptracer", "attenuated_ptracer")},
-}
+#: (kt_transparent in the polarized variant was one until its kt factors became Mueller matrices.)
+KNOWN_BUGS: dict = {}
 
 
 def bsdf_names() -> list[str]:
@@ -266,8 +255,11 @@ def materials_scene(tiles: list[dict], *, standin: bool = False) -> dict:
              "area": {"type": "rectangle", "to_world": T().look_at([4.0, 2.0, 6.0], [0, 0, 0], [0, 1, 0]).scale(0.8),
                       "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 15.0}}},
              # black: it reflects nothing, but a camera path through a Null surface (kt_transparent,
-             # mask) ends on it instead of escaping, which Mitsuba's path would not count
-             "backdrop": {"type": "rectangle", "to_world": T().translate([0, 0, -1.5]).scale(0.6 * columns + 2.0),
+             # mask) ends on it instead of escaping, which Mitsuba's path would not count. It covers
+             # every tile's rays, however many rows (12 rows with a half-size of 5.6 left the top and
+             # bottom row's edges open: their mask tiles read 6-9 % brighter under volpath than path)
+             "backdrop": {"type": "rectangle", "to_world": T().translate([0, 0, -1.5])
+                          .scale(0.6 * max(columns, rows) + 2.0),
                           "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": 0.0}}}}
     for k, tile in enumerate(tiles):
         if tile["refused"] or tile["bug"]:
@@ -375,19 +367,50 @@ def verdict(mine: list[np.ndarray], reference: list[np.ndarray]) -> dict:
 
 # ---------------------------------------------------------------- rendering a cell
 
-def render(scene, integrator, seed: int) -> np.ndarray:
-    """One render through pbrmodels' render path (which refuses what it cannot render)."""
+def render(scene, integrator, seed: int, spp: int | None = None) -> np.ndarray:
+    """One render through pbrmodels' render path (which refuses what it cannot render), at ``spp``
+    (default :data:`SPP`)."""
     from pbrmodels.rendering.render import render_scene
 
-    return render_scene(scene, spp=SPP, seed=seed, integrator=integrator)[0]
+    return render_scene(scene, spp=spp or SPP, seed=seed, integrator=integrator)[0]
 
 
 #: spp of a family where it is not :data:`SPP`: light tracing is noisier per sample
 FAMILY_SPP = {"light": 64}
 
 
-def seeds() -> tuple[int, ...]:
-    return (0, *BASELINE_SEEDS)
+#: A cell outside noise at first is looked at again, at most twice: both integrators rendered
+#: anew at each factor × the spp with other seeds (:func:`seeds`), the same test; it differs
+#: only if it fails every look. Over the matrix's ~1000 cells the first look alone failed
+#: eleven by chance, and one of those (phong in mask under ptracer) the second too: with
+#: other seeds it passed three times in three, and rendered with 32 seeds at 128 spp
+#: (benchmarks/integrator_bias.py) no tile mean of theirs is off by more than noise, except
+#: light tracing through normalmap and bumpmap (:data:`MITSUBA_LIMITS`). An error the first
+#: look sees fails the next ones, whose noise is half and a quarter.
+CONFIRM_FACTORS = (4, 16)
+
+#: (integrators, wrappers) → why: cells where Mitsuba's own BSDFs differ from path as ours do,
+#: shown as such (not within noise, not refused). Light tracers apply Veach's shading-normal
+#: adjoint with the frame of the surface they hit, not the one normalmap and bumpmap evaluate
+#: their BSDF in: tile means differ by 0.5–1.5 % and blocks beyond noise at 256 spp for
+#: Mitsuba's diffuse and roughplastic as for ours (docs/topics/integrators.md).
+MITSUBA_LIMITS = {
+    (("ptracer", "attenuated_ptracer"), ("normalmap", "bumpmap")):
+        "light tracing through normalmap and bumpmap: Mitsuba's shading-normal adjoint uses the surface's frame",
+}
+
+
+def mitsuba_limit(integrator: str, detail: str) -> str | None:
+    """The :data:`MITSUBA_LIMITS` entry of a cell, if it has one."""
+    for (integrators, wrappers), why in MITSUBA_LIMITS.items():
+        if integrator in integrators and detail in wrappers:
+            return why
+    return None
+
+
+def seeds(look: int = 0) -> tuple[int, ...]:
+    """The seeds of a cell's renders: seed 0 and the baseline's, each + ``look`` (0: the first look)."""
+    return tuple(s + look for s in (0, *BASELINE_SEEDS))
 
 
 class Stage:
@@ -400,16 +423,18 @@ class Stage:
         self.scene = mi.load_dict(scene)
         self._renders: dict = {}
 
-    def renders(self, key: str, integrator) -> list[np.ndarray] | str:
-        """[seed 0, *BASELINE_SEEDS] renders under ``integrator`` (cached by ``key``), or the refusal."""
+    def renders(self, key: str, integrator, look: int = 0) -> list[np.ndarray] | str:
+        """[seed 0, *BASELINE_SEEDS] renders under ``integrator`` (cached by ``key``), or the
+        refusal; ``look`` k > 0: the k-th look again (:data:`CONFIRM_FACTORS`, other seeds)."""
         from pbrmodels.base.errors import UserError
 
-        if key not in self._renders:
+        if (key, look) not in self._renders:
+            spp = SPP * (CONFIRM_FACTORS[look - 1] if look else 1)
             try:
-                self._renders[key] = [render(self.scene, integrator, s) for s in seeds()]
+                self._renders[key, look] = [render(self.scene, integrator, s, spp) for s in seeds(look)]
             except UserError as error:
-                self._renders[key] = str(error)
-        return self._renders[key]
+                self._renders[key, look] = str(error)
+        return self._renders[key, look]
 
 
 def materials_stage(folder: Path) -> Stage:
@@ -481,7 +506,9 @@ def light_refusal(scene, plugin: str, integrator: str) -> str | None:
 
 def compare_stage(stage: Stage, name: str, reference: str, layers=lambda image: image[..., :3],
                   reference_layers=lambda image: image[..., :3]) -> list[dict]:
-    """The cells of ``stage`` under integrator ``name`` against ``reference``."""
+    """The cells of ``stage`` under integrator ``name`` against ``reference``; a cell that
+    differs is looked at again (:data:`CONFIRM_FACTORS`) until it passes or the looks run out,
+    and one of :data:`MITSUBA_LIMITS` that still differs says so."""
     import mitsuba as mi
 
     cells = [{"stage": stage.name, "plugin": p, "detail": d or "plain", "integrator": name, "verdict": "refused",
@@ -495,6 +522,18 @@ def compare_stage(stage: Stage, name: str, reference: str, layers=lambda image: 
         else:
             cell.update(verdict([layers(x)[rows, columns] for x in mine],
                                 [reference_layers(x)[rows, columns] for x in ref]))
+            looks = [{k: cell[k] for k in ("difference", "allowed", "mean_ratio")}]
+            for look in range(1, len(CONFIRM_FACTORS) + 1):
+                if cell["verdict"] != "differs" or mitsuba_limit(name, detail):  # those differ by design
+                    break
+                again = verdict([layers(x)[rows, columns] for x in stage.renders(name, mi.load_dict(spec(name)), look)],
+                                [reference_layers(x)[rows, columns]
+                                 for x in stage.renders(reference, mi.load_dict(spec(reference)), look)])
+                cell.update(again, detects=cell["detects"] and again["detects"])
+                looks.append({k: again[k] for k in ("difference", "allowed", "mean_ratio")})
+            cell["looks"] = looks
+            if cell["verdict"] == "differs" and mitsuba_limit(name, detail):
+                cell.update(verdict="Mitsuba's limit", message=mitsuba_limit(name, detail))
         cells.append(cell)
     return cells
 
@@ -733,7 +772,7 @@ FAMILIES = {"light": (VARIANT, family_light), "camera": (VARIANT, family_camera)
 COLUMNS = ("volpath", "volpathmis", "prb", "prbvolpath", "direct", "ptracer", "attenuated_ptracer", "aov",
            "moment", "stokes")
 #: what a row's cell says for each verdict of its cells
-SYMBOLS = {"within noise": "✓", "refused": "refused", "known bug": "bug"}
+SYMBOLS = {"within noise": "✓", "refused": "refused", "known bug": "bug", "Mitsuba's limit": "≈ (Mitsuba)"}
 
 
 def table(cells: list[dict]) -> str:

@@ -95,11 +95,9 @@ def test01_every_cell_within_noise_or_refused_as_documented(results, family):
     cells = result["cells"]
     assert cells
     bugs = {plugin for plugin, variant in matrix.KNOWN_BUGS if variant == result["variant"]}
-    deviations = matrix.KNOWN_DEVIATIONS
     bad = [c for c in cells if not (c["verdict"] == "within noise" or (c["verdict"] == "refused" and documented(c))
                                     or (c["verdict"] == "known bug" and c["plugin"] in bugs)
-                                    or (c["verdict"] == "differs"
-                                        and (c["plugin"], c["detail"], c["integrator"]) in deviations))]
+                                    or c["verdict"] == "Mitsuba's limit")]
     assert not bad, "\n".join(f"{c['plugin']} ({c['detail']}) × {c['integrator']}: {c['verdict']} "
                               f"{c.get('difference', '')} > {c.get('allowed', '')} {c.get('message', '')}"
                               for c in bad)
@@ -247,3 +245,44 @@ def test09_the_guide_shows_this_matrix(results):
     shown = page.split(begin)[1].split(end)[0].strip()
     measured = matrix.table([c for r in results.values() for c in r.get("cells", [])])
     assert shown == measured, f"the guide's table is out of date; the matrix now reads:\n{measured}"
+
+
+def test10_a_model_that_is_not_reciprocal_under_light_tracing(llvm):
+    """Phong's 1975 W(i) weights by the light's angle, so a light tracer, which walks from
+    the light, must evaluate the adjoint (si.wi is then the light's direction): ptracer and
+    attenuated_ptracer within 1 % of path in image mean. Before the plugins evaluated the
+    adjoint in TransportMode.Importance, ptracer rendered this scene 2.7 % too bright
+    (z = 21 over 16 seeds)."""
+    from pbrmodels import render_scene
+
+    scene = matrix.light_scene({"type": "point", "position": [1.0, 2.0, 1.0],
+                                "intensity": {"type": "rgb", "value": 10.0}})
+    for shape in ("floor", "ball"):
+        scene[shape]["bsdf"] = {"type": "phong", "kd": 0.1, "eta": 1.5, "n": 10.0}
+    loaded = mi.load_dict(scene)
+    means = {name: render_scene(loaded, spp=1024, seed=5, integrator={"type": name, "max_depth": 3})[0].mean()
+             for name in ("path", "ptracer", "attenuated_ptracer")}
+    assert means["ptracer"] == pytest.approx(means["path"], rel=0.01), means
+    assert means["attenuated_ptracer"] == pytest.approx(means["path"], rel=0.01), means
+
+
+def test11_light_tracing_through_normal_maps_says_so(llvm, caplog):
+    """pbrmodels' renders warn in one line when a light tracer meets normalmap or bumpmap
+    (nested in twosided too), whose images differ from path's for Mitsuba's BSDFs as for
+    ours (matrix.MITSUBA_LIMITS); a camera-side integrator renders without a word."""
+    import logging
+
+    from pbrmodels import render_scene
+
+    scene = matrix.light_scene({"type": "point", "position": [1.0, 2.0, 1.0]})
+    scene["ball"]["bsdf"] = {"type": "twosided", "bsdf": matrix.wrapped("normalmap", {"type": "diffuse"})}
+    loaded = mi.load_dict(scene)
+    for name in ("ptracer", "attenuated_ptracer", "path"):
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="pbrmodels"):
+            render_scene(loaded, spp=1, integrator=name)
+        said = [r.getMessage() for r in caplog.records if "normalmap" in r.getMessage()]
+        if name == "path":
+            assert not said
+        else:
+            assert len(said) == 1 and said[0].startswith(f"{name} through normalmap: ") and "\n" not in said[0]

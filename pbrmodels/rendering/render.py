@@ -446,11 +446,16 @@ def check_lights(scene, integrator) -> None:
     :class:`UserError` with one line naming the light, its terms, the
     integrator and the integrators that render it
     (:func:`pbrmodels.plugins.emitters.light_tracing.scene_refusal`)."""
-    from pbrmodels.plugins.emitters.light_tracing import scene_refusal
+    from pbrmodels.plugins.emitters.light_tracing import scene_refusal, shading_frame_warning
 
     message = scene_refusal(scene, integrator)
     if message is not None:
         raise UserError(message)
+    warning = shading_frame_warning(scene, integrator)
+    if warning is not None:
+        import logging
+
+        logging.getLogger("pbrmodels").warning(warning)
 
 
 def _metadata(scene, integrator, array, **fields) -> dict:

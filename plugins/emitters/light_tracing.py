@@ -175,6 +175,8 @@ def is_light_tracer(integrator) -> bool:
 
 def integrator_name(integrator) -> str:
     """The plugin name of a light tracer for messages (``ptracer``), else its class name."""
+    if getattr(integrator, "lends_scene", False):
+        return "attenuated_ptracer"
     name = integrator.class_name()
     return {"ParticleTracerIntegrator": "ptracer"}.get(name, name)
 
@@ -189,3 +191,28 @@ def scene_refusal(scene, integrator) -> str | None:
         if untraceable_terms(light):
             return refusal(light, integrator_name(integrator))
     return None
+
+
+#: Mitsuba's BSDF wrappers that evaluate their BSDF in a shading frame of their own.
+SHADING_FRAME_WRAPPERS = {"NormalMap": "normalmap", "BumpMap": "bumpmap"}
+
+
+def shading_frame_warning(scene, integrator) -> str | None:
+    """One line when a light tracer (``ptracer``, ``attenuated_ptracer``) renders a scene
+    with ``normalmap`` or ``bumpmap``: it applies the shading-normal adjoint with the
+    frame of the surface it hit, not the wrapper's, so the image differs from ``path``
+    (0.5–1.5 % in tile means with mild maps, for Mitsuba's own BSDFs as for ours; far
+    more with strong ones; docs/topics/integrators.md). ``None`` otherwise."""
+    integrator = scene.integrator() if integrator is None else integrator
+    if integrator is None or not isinstance(integrator, mi.AdjointIntegrator):
+        return None
+    found = []
+    for shape in scene.shapes():
+        bsdf = shape.bsdf()
+        text = str(bsdf) if bsdf is not None else ""
+        found += [name for cls, name in SHADING_FRAME_WRAPPERS.items() if f"{cls}[" in text and name not in found]
+    if not found:
+        return None
+    return (f"{integrator_name(integrator)} through {' and '.join(found)}: light tracing applies the shading-normal "
+            f"adjoint in the surface's frame, not the wrapper's, so the image differs from path's (about 1 % with "
+            f"mild maps, more with strong ones); render with path or volpath for the reference")
