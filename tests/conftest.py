@@ -93,15 +93,3 @@ def pytest_configure(config):
     import tempfile
 
     os.environ["PBRMODELS_CACHE"] = tempfile.mkdtemp(prefix="pbrmodels-test-cache-")
-
-
-def pytest_collection_modifyitems(config, items):
-    """Under pytest-xdist (``./dev test`` runs two workers): each file's tests run in one
-    worker, so that a module's fixtures (the integrator matrix, a served explorer and its
-    Chromium) are built once, and every file with a test on the session's Dask cluster in
-    the same worker, so that a run starts one cluster."""
-    if not config.pluginmanager.hasplugin("xdist"):
-        return
-    with_cluster = {item.path for item in items if "cluster" in getattr(item, "fixturenames", ())}
-    for item in items:
-        item.add_marker(pytest.mark.xdist_group("cluster" if item.path in with_cluster else item.path.name))
