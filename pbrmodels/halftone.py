@@ -523,7 +523,7 @@ def ordered_dither(tone, matrix, levels: int = 2) -> np.ndarray:
 # Error diffusion (compiled)
 # ----------------------------------------------------------------------------
 
-def _make_diffuser(binary: bool):
+def _make_diffuser(binary: bool, cache: bool = True):
     """Compile the error-diffusion scan, specialised for two levels or more.
 
     ``binary`` is a closure constant, so Numba prunes the other branch; the
@@ -603,12 +603,28 @@ def _make_diffuser(binary: bool):
                 buf[cur - u2 + uint64(j)] = zero
         return out
 
-    return numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")(diffuse)
+    return numba.njit(cache=cache, nogil=True, boundscheck=False, error_model="numpy")(diffuse)
 
 
 @functools.lru_cache(maxsize=2)
 def _diffuser(binary: bool):
     return _make_diffuser(binary)
+
+
+#: What a kernel loaded from Numba's disk cache has raised when its cached environment was
+#: unusable (seen twice in a test run's long-lived process, never reproduced in isolation).
+_BROKEN_CACHE = "NRT_adapt_ndarray_to_python"
+
+
+def _diffuse_channels(diffuse, tone, weights, levels: int, serpentine: bool):
+    if tone.ndim == 2:
+        return diffuse(np.ascontiguousarray(tone, dtype=np.float32), weights, levels, bool(serpentine),
+                       np.empty(tone.shape, np.float32))
+    out = np.empty(tone.shape, np.float32)
+    for c in range(tone.shape[2]):
+        out[..., c] = diffuse(np.ascontiguousarray(tone[..., c], dtype=np.float32), weights, levels,
+                              bool(serpentine), np.empty(tone.shape[:2], np.float32))
+    return out
 
 
 def error_diffusion(tone, kernel: str | ErrorKernel = "floyd-steinberg", levels: int = 2, *,
@@ -660,15 +676,17 @@ def error_diffusion(tone, kernel: str | ErrorKernel = "floyd-steinberg", levels:
     levels = _check_levels(levels)
     tone = _check_image(tone)
     weights = kernel.matrix.astype(np.float32)
-    diffuse = _diffuser(levels == 2)
-    if tone.ndim == 2:
-        return diffuse(np.ascontiguousarray(tone, dtype=np.float32), weights, levels, bool(serpentine),
-                       np.empty(tone.shape, np.float32))
-    out = np.empty(tone.shape, np.float32)
-    for c in range(tone.shape[2]):
-        out[..., c] = diffuse(np.ascontiguousarray(tone[..., c], dtype=np.float32), weights, levels,
-                              bool(serpentine), np.empty(tone.shape[:2], np.float32))
-    return out
+    try:
+        return _diffuse_channels(_diffuser(levels == 2), tone, weights, levels, serpentine)
+    except RuntimeError as error:
+        if _BROKEN_CACHE not in str(error):
+            raise
+        import logging
+
+        logging.getLogger("pbrmodels").warning("halftone: Numba's cached error-diffusion kernel failed (%s); "
+                                               "compiled it afresh, without the cache", error)
+        _diffuser.cache_clear()
+        return _diffuse_channels(_make_diffuser(levels == 2, cache=False), tone, weights, levels, serpentine)
 
 
 # ----------------------------------------------------------------------------

@@ -187,6 +187,37 @@ class TestErrorDiffusion:
             ht.error_diffusion(image)
 
 
+def test07_a_broken_cached_kernel_is_compiled_again(monkeypatch, caplog):
+    """A kernel from Numba's disk cache that fails as a broken cache entry does ("In
+    'NRT_adapt_ndarray_to_python', 'descr' is NULL") is compiled afresh without the
+    cache, with one warning, and the result is the one the kernel gives."""
+    import logging
+
+    tone = np.linspace(0, 1, 24, dtype=np.float32).reshape(4, 6)
+    expected = ht.error_diffusion(tone, levels=3)
+
+    def broken(*args):
+        raise RuntimeError("In 'NRT_adapt_ndarray_to_python', 'descr' is NULL")
+
+    def diffuser(binary):
+        return broken
+
+    diffuser.cache_clear = lambda: None  # as functools.lru_cache gives _diffuser
+    monkeypatch.setattr(ht, "_diffuser", diffuser)
+    with caplog.at_level(logging.WARNING, logger="pbrmodels"):
+        got = ht.error_diffusion(tone, levels=3)
+    np.testing.assert_array_equal(got, expected)
+    assert [r.getMessage().split(" (")[0] for r in caplog.records] == \
+        ["halftone: Numba's cached error-diffusion kernel failed"]
+
+    def other(*args):
+        raise RuntimeError("something else")
+
+    monkeypatch.setattr(ht, "_diffuser", lambda binary: other)
+    with pytest.raises(RuntimeError, match="something else"):
+        ht.error_diffusion(tone, levels=3)
+
+
 class TestBayerMatrix:
     def test01_published_matrices(self):
         np.testing.assert_array_equal(ht.bayer_matrix(2), BAYER_2)
