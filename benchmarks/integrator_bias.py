@@ -127,7 +127,7 @@ def main(argv=None) -> int:
             + "; ".join(summary) + ".")
     path = timing.write_table("integrator-bias", ["integrator / reference", "BSDF", "wrapper", "mean ratio", "z",
                                                   "z again"],
-                              rows, command=f"benchmarks/integrator_bias.py --spp {args.spp} --seeds {args.seeds}",
+                              rows, command=f"python benchmarks/integrator_bias.py --spp {args.spp} --seeds {args.seeds}",
                               note=note)
     print(f"wrote {path}")
     return 0

@@ -1,7 +1,7 @@
 """The explorer browsed as people do: tabs opened, closed while the preview
 renders, reloaded, two at once, against one running ``pbrmodels explore``.
 
-Used by ``tests/test_explore_browser.py`` (about 20 rounds) and by
+Used by ``tests/test_explore_browser.py`` (6 rounds) and by
 ``benchmarks/explore_sessions.py`` (200 rounds, with the server's memory).
 Each round is one of :data:`ROUNDS` (a tab closed as its first plot
 appears, a tab reloaded while its preview renders, two tabs opened at once);

@@ -565,8 +565,24 @@ def family_prb(folder: Path) -> list[dict]:
 
 
 def family_light(folder: Path) -> list[dict]:
-    """Light tracing: Mitsuba's ptracer and our attenuated_ptracer against path."""
-    return _against_path(folder, ("ptracer", "attenuated_ptracer"))
+    """Light tracing: Mitsuba's ptracer and our attenuated_ptracer against path. The
+    materials are lit by Mitsuba's lights alone, where attenuated_ptracer is ptracer (the
+    same kernel: the same pixels up to the order of the film's atomic splats, as
+    test_integrators.py::test05 checks): its seed-0 render is checked to be ptracer's, and
+    ptracer's verdicts are its own; the light scenes are rendered by both."""
+    import mitsuba as mi
+
+    materials = materials_stage(folder)
+    cells = compare_stage(materials, "ptracer", "path")
+    ours = render(materials.scene, mi.load_dict(spec("attenuated_ptracer")), seeds()[0])
+    theirs = materials.renders("ptracer", mi.load_dict(spec("ptracer")))[0]
+    if np.allclose(ours, theirs, rtol=1e-4, atol=1e-5):
+        cells += [{**c, "integrator": "attenuated_ptracer", "same_as": "ptracer"} for c in cells]
+    else:  # a difference of its own: every cell rendered and compared
+        cells += compare_stage(materials, "attenuated_ptracer", "path")
+    for stage in light_stages():
+        cells += [cell for name in ("ptracer", "attenuated_ptracer") for cell in compare_stage(stage, name, "path")]
+    return cells
 
 
 def family_aov(folder: Path) -> list[dict]:

@@ -29,8 +29,8 @@ from browsing import (CHROMIUM, model_lobe, model_value, move_n_and_wait, open_t
                       wait_for)
 
 REFERENCE = {"type": "roughconductor", "distribution": "beckmann", "alpha": 0.2, "material": "Cu"}
-#: Rounds of tabs opened, closed, reloaded mid-preview (benchmarks/explore_sessions.py runs 200).
-ROUNDS = 18
+#: Rounds of tabs opened, closed, reloaded mid-preview: each kind twice (benchmarks/explore_sessions.py runs 200).
+ROUNDS = 6
 
 playwright = pytest.importorskip("playwright.sync_api", reason="Playwright is installed by ./dev test")
 if not Path(CHROMIUM).exists():  # pragma: no cover - ./dev test installs it

@@ -267,13 +267,16 @@ def test10_a_model_that_is_not_reciprocal_under_light_tracing(llvm):
 
 
 def test11_light_tracing_through_normal_maps_says_so(llvm, caplog):
-    """pbrmodels' renders warn in one line when a light tracer meets normalmap or bumpmap
-    (nested in twosided too), whose images differ from path's for Mitsuba's BSDFs as for
-    ours (matrix.MITSUBA_LIMITS); a camera-side integrator renders without a word."""
+    """pbrmodels' renders warn in one line, once per process, when a light tracer meets
+    normalmap or bumpmap (nested in twosided too), whose images differ from path's for
+    Mitsuba's BSDFs as for ours (matrix.MITSUBA_LIMITS); a camera-side integrator renders
+    without a word."""
     import logging
 
     from pbrmodels import render_scene
+    from pbrmodels.rendering import render as render_module
 
+    render_module._SAID.clear()  # said once per process: other tests may have said it
     scene = matrix.light_scene({"type": "point", "position": [1.0, 2.0, 1.0]})
     scene["ball"]["bsdf"] = {"type": "twosided", "bsdf": matrix.wrapped("normalmap", {"type": "diffuse"})}
     loaded = mi.load_dict(scene)
@@ -286,3 +289,7 @@ def test11_light_tracing_through_normal_maps_says_so(llvm, caplog):
             assert not said
         else:
             assert len(said) == 1 and said[0].startswith(f"{name} through normalmap: ") and "\n" not in said[0]
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="pbrmodels"):
+        render_scene(loaded, spp=1, integrator="ptracer")
+    assert not [r for r in caplog.records if "normalmap" in r.getMessage()]  # said already

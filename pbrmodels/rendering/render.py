@@ -452,10 +452,15 @@ def check_lights(scene, integrator) -> None:
     if message is not None:
         raise UserError(message)
     warning = shading_frame_warning(scene, integrator)
-    if warning is not None:
+    if warning is not None and warning not in _SAID:  # once per process, as the energy warnings
         import logging
 
+        _SAID.add(warning)
         logging.getLogger("pbrmodels").warning(warning)
+
+
+#: The warnings :func:`check_lights` has given in this process.
+_SAID: set = set()
 
 
 def _metadata(scene, integrator, array, **fields) -> dict:
