@@ -183,3 +183,32 @@ def test05_every_package_is_in_the_wheel():
             if "__pycache__" not in relative:
                 packages.add(".".join([name, *relative]))
     assert packages <= set(setuptools["packages"]), sorted(packages - set(setuptools["packages"]))
+
+
+#: Lines a merge leaves when it stops on a conflict (two were committed in the guide once).
+CONFLICT = ("<<<<<<< ", ">>>>>>> ")
+
+
+def conflict_lines(root: Path) -> list[str]:
+    """``path:line`` of every line of the project's sources, docs and data that a stopped
+    merge left: the files git tracks in ``root`` (every file where it is no checkout)."""
+    import subprocess
+
+    listed = subprocess.run(["git", "ls-files"], cwd=root, capture_output=True, text=True)
+    paths = ([root / name for name in listed.stdout.splitlines()] if listed.returncode == 0 and listed.stdout
+             else [p for p in root.rglob("*") if p.is_file()])
+    found = []
+    for path in sorted(paths):
+        if path.suffix not in (".py", ".md", ".rst", ".toml", ".json", ".xml", ".txt", ".cfg", ".html") \
+                or not path.is_file():
+            continue
+        for number, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            if line.startswith(CONFLICT) or line == "=======":
+                found.append(f"{path.relative_to(root)}:{number}")
+    return found
+
+
+def test06_no_merge_conflict_is_left(tmp_path):
+    assert conflict_lines(ROOT) == []
+    (tmp_path / "page.md").write_text("a\n<<<<<<< HEAD\nb\n=======\nc\n>>>>>>> other\n")
+    assert conflict_lines(tmp_path) == ["page.md:2", "page.md:4", "page.md:6"]
