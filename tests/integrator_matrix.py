@@ -513,27 +513,33 @@ def compare_stage(stage: Stage, name: str, reference: str, layers=lambda image: 
 
     cells = [{"stage": stage.name, "plugin": p, "detail": d or "plain", "integrator": name, "verdict": "refused",
               "message": m, "by": by} for p, d, m, by in stage.refused]
-    mine = stage.renders(name, mi.load_dict(spec(name)))
-    ref = stage.renders(reference, mi.load_dict(spec(reference)))
+    integrators = {key: mi.load_dict(spec(key)) for key in (name, reference)}
+
+    def look_at(look: int, rows, columns) -> dict:
+        """The verdict on one region at look ``look`` (0: the first)."""
+        mine = stage.renders(name, integrators[name], look)
+        ref = stage.renders(reference, integrators[reference], look)
+        return verdict([layers(x)[rows, columns] for x in mine], [reference_layers(x)[rows, columns] for x in ref])
+
+    first = stage.renders(name, integrators[name])
     for plugin, detail, (rows, columns) in stage.regions:
         cell = {"stage": stage.name, "plugin": plugin, "detail": detail, "integrator": name, "reference": reference}
-        if isinstance(mine, str):
-            cell.update(verdict="refused", message=light_refusal(stage.scene, plugin, name) or mine, by="render")
-        else:
-            cell.update(verdict([layers(x)[rows, columns] for x in mine],
-                                [reference_layers(x)[rows, columns] for x in ref]))
-            looks = [{k: cell[k] for k in ("difference", "allowed", "mean_ratio")}]
-            for look in range(1, len(CONFIRM_FACTORS) + 1):
-                if cell["verdict"] != "differs" or mitsuba_limit(name, detail):  # those differ by design
-                    break
-                again = verdict([layers(x)[rows, columns] for x in stage.renders(name, mi.load_dict(spec(name)), look)],
-                                [reference_layers(x)[rows, columns]
-                                 for x in stage.renders(reference, mi.load_dict(spec(reference)), look)])
-                cell.update(again, detects=cell["detects"] and again["detects"])
-                looks.append({k: again[k] for k in ("difference", "allowed", "mean_ratio")})
-            cell["looks"] = looks
-            if cell["verdict"] == "differs" and mitsuba_limit(name, detail):
-                cell.update(verdict="Mitsuba's limit", message=mitsuba_limit(name, detail))
+        if isinstance(first, str):
+            cell.update(verdict="refused", message=light_refusal(stage.scene, plugin, name) or first, by="render")
+            cells.append(cell)
+            continue
+        limit = mitsuba_limit(name, detail)
+        cell.update(look_at(0, rows, columns))
+        looks = [{k: cell[k] for k in ("difference", "allowed", "mean_ratio")}]
+        for look in range(1, len(CONFIRM_FACTORS) + 1):
+            if cell["verdict"] != "differs" or limit:  # a Mitsuba limit differs by design: no other look
+                break
+            again = look_at(look, rows, columns)
+            cell.update(again, detects=cell["detects"] and again["detects"])
+            looks.append({k: again[k] for k in ("difference", "allowed", "mean_ratio")})
+        cell["looks"] = looks
+        if cell["verdict"] == "differs" and limit:
+            cell.update(verdict="Mitsuba's limit", message=limit)
         cells.append(cell)
     return cells
 
