@@ -7,9 +7,8 @@ denominator is guarded because scalar ``dr.select`` evaluates both sides.
 
 from __future__ import annotations
 
-import math
-
 import functools
+import math
 
 import drjit as dr
 import mitsuba as mi
@@ -86,10 +85,10 @@ def gaussian_normalization_derivative(m):
     if isinstance(m, float):
         return _scalar_integral(theta_max, lambda t: math.exp(-(t / m) ** 2) * 2.0 * t * t / m ** 3
                                 * math.cos(t) * math.sin(t))
-    xs, ws = _nodes()
-    theta = theta_max * type(m)(xs)
+    x, w = (type(m)(values) for values in _nodes())
+    theta = theta_max * x
     integrand = dr.exp(-dr.square(theta / m)) * 2.0 * dr.square(theta) / (m * m * m) * dr.cos(theta) * dr.sin(theta)
-    return 2.0 * math.pi * theta_max * dr.sum(type(m)(ws) * integrand)
+    return 2.0 * math.pi * theta_max * dr.sum(w * integrand)
 
 
 def tangent(value0, slope, x, x0):
